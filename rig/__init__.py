@@ -1,0 +1,8 @@
+"""AFM air-stream rig controller: configuration, control loop, protocols, run files, CLI."""
+
+from importlib.metadata import PackageNotFoundError, version
+
+try:
+    __version__ = version("afm-airstream-rig")
+except PackageNotFoundError:  # running from a source tree that was never installed
+    __version__ = "0.0.0+source"

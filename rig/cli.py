@@ -1,0 +1,71 @@
+"""The `rig` command line: a thin shell over the rig package.
+
+Each subcommand lives in its own module under rig/commands/ and exposes
+`register(subparsers)`, which adds its parser and sets `func` to a callable
+`run(args) -> int`. Errors the user can act on end as one line on stderr:
+exit 2 for bad input (`UsageError`), exit 1 for a run that failed (`RunFailed`,
+device errors). Nothing here catches errors to hide them: an unexpected
+exception is still reported, as one line, with exit 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from rig import __version__
+from rig.errors import RunFailed, UsageError
+
+# Order is the order of `rig --help`.
+COMMAND_MODULES = (
+    "rig.commands.sweep",
+    "rig.commands.show",
+    "rig.commands.model",
+    "rig.commands.devices",
+    "rig.commands.sim_daq",
+)
+
+
+class _ArgumentParser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # argparse's default prints usage; one line is enough
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _ArgumentParser(prog="rig", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"rig {__version__}")
+    subparsers = parser.add_subparsers(
+        title="commands", dest="command", required=True, parser_class=_ArgumentParser
+    )
+    for module_name in COMMAND_MODULES:
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as exc:
+            if exc.name == module_name:  # a command not built yet is simply absent
+                continue
+            raise
+        module.register(subparsers)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        return int(args.func(args) or 0)
+    except UsageError as exc:
+        print(f"rig: error: {exc}", file=sys.stderr)
+        return 2
+    except RunFailed as exc:
+        print(f"rig: run failed: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("rig: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # last resort: one line, never a traceback
+        print(f"rig: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,57 @@
+"""The cantilever under the air stream, quasi-statically: line pressure -> tip displacement.
+
+This is the pressure-sweep experiment of the paper (Fig. 7): the tip hangs a few µm above
+a glass slide, the jet from the 0.2 mm duct pushes the lever down, and the lever follows
+the force at once (its first mode is at hundreds of kHz; the line pressure changes over
+tens of ms). Two forces act on the tip:
+
+* the duct force, proportional to the line pressure through an effective area that folds
+  in the duct losses (the paper's 60 Pa effective vs kPa supply pressures) and the
+  lever's exposed area;
+* the lift of the flow squeezed between lever and glass, which the paper reports taking
+  over above 12 kPa. It is modelled as a smooth hinge (softplus) on the pressure so the
+  displacement rises linearly to the knee and falls beyond it.
+
+The tip stiffness is the free tip stiffness of the lever; the full dynamic model replaces
+this class in the world (same `tip_displacement_m` interface) when the sample moves.
+Parameters are fitted to the shape of Fig. 7: 4 µm at 12 kPa, falling above.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class QuasiStaticLeverParameters:
+    free_tip_stiffness_n_per_m: float = 40.0
+    """Table 1 stiff lever (NCHV) spring constant."""
+    duct_effective_area_m2: float = 40.0 * 4.0e-6 / 12.0e3
+    """Chosen so the tip moves 4 µm at 12 kPa line pressure (Fig. 7)."""
+    lift_onset_pressure_pa: float = 12.0e3
+    """Fig. 7: the displacement stops rising and falls above 12 kPa."""
+    lift_transition_width_pa: float = 250.0
+    """Softness of the knee; much narrower than the 1 kPa steps of the sweep."""
+    fall_slope_m_per_pa: float = 0.25e-6 / 1.0e3
+    """Beyond the knee the tip comes back 0.25 µm per kPa (about 2 µm at 20 kPa)."""
+    glass_gap_m: float = 8.0e-6
+    """Tip to glass at rest: 'a few micrometres'; the tip cannot go below the glass."""
+
+
+class QuasiStaticLever:
+    def __init__(self, params: QuasiStaticLeverParameters) -> None:
+        self.params = params
+
+    def downward_displacement_m(self, line_pressure_pa: np.ndarray, out_m: np.ndarray) -> None:
+        """Tip displacement towards the glass (positive down, the Fig. 7 quantity)."""
+        p = self.params
+        rise_m_per_pa = p.duct_effective_area_m2 / p.free_tip_stiffness_n_per_m
+        width = p.lift_transition_width_pa
+        x = (line_pressure_pa - p.lift_onset_pressure_pa) / width
+        # softplus, written to stay finite for large |x|
+        hinge_pa = width * (np.maximum(x, 0.0) + np.log1p(np.exp(-np.abs(x))))
+        np.multiply(line_pressure_pa, rise_m_per_pa, out=out_m)
+        out_m -= (rise_m_per_pa + p.fall_slope_m_per_pa) * hinge_pa
+        np.clip(out_m, None, p.glass_gap_m, out=out_m)
