@@ -91,24 +91,81 @@ class PwmOutput(Protocol):
         ...
 
 
+@dataclass(frozen=True)
+class LineScanPlan:
+    """How a constant-speed line scan will be produced, worked out before anything moves.
+
+    The stage plays `points` set-points, one every `point_period_s`, ramping from `start_um`
+    to `stop_um`; the controller's clock times them, so the speed does not depend on the host.
+    """
+
+    axis: str
+    start_um: float
+    stop_um: float
+    speed_um_s: float
+    points: int
+    point_period_s: float
+
+    @property
+    def duration_s(self) -> float:
+        return self.points * self.point_period_s
+
+
+@dataclass(frozen=True)
+class LineScanResult:
+    """One executed line: what was commanded and what the stage's own sensor measured."""
+
+    plan: LineScanPlan
+    commanded_um: np.ndarray  # plan.points set-points, one per plan.point_period_s
+    measured_um: np.ndarray  # sensor readings, one per measured_period_s, from the trigger
+    measured_period_s: float
+
+
 @runtime_checkable
 class Stage(Protocol):
-    """A closed-loop XYZ positioning stage (the Nano-M350), positions in µm."""
+    """A closed-loop XYZ positioning stage (the Nano-M350), positions in µm.
+
+    Axis names are "x", "y", "z". Every target outside an axis's range is refused with
+    `LimitError` (never clipped), and every method raises a `DeviceError` subclass naming
+    the device when the controller reports an error.
+    """
 
     @property
     def axis_ranges_um(self) -> dict[str, float]:
         """Travel per axis name ("x", "y", "z"), read from the device."""
         ...
 
-    def position_um(self) -> dict[str, float]: ...
+    def position_um(self) -> dict[str, float]:
+        """The stage's sensor reading of every axis now."""
+        ...
 
     def move_to(self, *, wait: bool = True, **position_um: float) -> None:
         """Absolute move of the named axes; refuses targets outside the range with
-        `LimitError`; with `wait`, returns once settled."""
+        `LimitError` (and then moves nothing); with `wait`, returns once settled."""
+        ...
+
+    def plan_line_scan(
+        self, axis: str, start_um: float, stop_um: float, speed_um_s: float
+    ) -> LineScanPlan:
+        """Check a line scan against the range and the controller's waveform limits without
+        moving; `LimitError` (naming the limit) when it cannot be produced."""
+        ...
+
+    def line_scan(
+        self, axis: str, start_um: float, stop_um: float, speed_um_s: float
+    ) -> LineScanResult:
+        """Move to `start_um`, settle, then scan to `stop_um` at constant speed, timed by the
+        controller (not by a loop of small moves on the host). Blocks until the line is done."""
         ...
 
     def park(self) -> None:
-        """Move to the safe parking position (the middle of each range, Z retracted)."""
+        """Move to the safe parking position (the middle of X and Y, Z retracted)."""
         ...
 
-    def close(self) -> None: ...
+    def describe(self) -> dict[str, object]:
+        """What was found: product, serial number, firmware, axis ranges (for `rig devices`)."""
+        ...
+
+    def close(self) -> None:
+        """Release the device (the handle), whatever state it is in. Does not move."""
+        ...
