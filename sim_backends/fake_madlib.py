@@ -94,7 +94,7 @@ class MadlibBindingError(AssertionError):
 class _Code(Exception):
     """Raised inside an implementation to return a Madlib error code."""
 
-    def __init__(self, code: int) -> None:
+    def __init__(self, code: float) -> None:
         self.code = code
 
 
@@ -240,7 +240,7 @@ class FakeMadlib:
         self.call_time_s = call_time_s
         self._handles: dict[int, SimulatedNanoDrive] = {}
         self._next_handle = 1
-        self._scripted: dict[str, list[int]] = {}
+        self._scripted: dict[str, list[float]] = {}
         for name in HEADER:
             impl = getattr(self, "_" + name.removeprefix("MCL_"))
             setattr(self, name, _FakeFunction(name, self._scripting(name, impl)))
@@ -251,8 +251,9 @@ class FakeMadlib:
     def held_handles(self) -> dict[int, SimulatedNanoDrive]:
         return dict(self._handles)
 
-    def fail_next(self, function: str, code: int, times: int = 1) -> None:
-        """Script a fault: the next `times` calls of `function` return `code`."""
+    def fail_next(self, function: str, code: float, times: int = 1) -> None:
+        """Script a fault: the next `times` calls of `function` return `code` (for a
+        double-returning function any value, e.g. a 20-bit sensor's -0.0003)."""
         if function not in HEADER:
             raise KeyError(function)
         self._scripted.setdefault(function, []).extend([code] * times)

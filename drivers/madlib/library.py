@@ -22,7 +22,8 @@ LINUX_FILE_NAME = "libmadlib.so"
 
 
 class ProductInformation(ctypes.Structure):
-    """`struct ProductInformation` of Madlib.h, which is packed to 1 byte (9 bytes long)."""
+    """`struct ProductInformation` of Madlib.h, packed to 1 byte: 11 bytes, not the 12 that
+    natural alignment would give, so every field after axis_bitmap would be misread."""
 
     _pack_ = 1
     _fields_ = [
