@@ -15,3 +15,7 @@ class UsageError(RigError):
 
 class RunFailed(RigError):
     """The run started but could not complete; outputs are safe and the run file says why."""
+
+
+class Aborted(RigError):
+    """The operator stopped the run (Ctrl-C, SIGTERM, or the abort control)."""

@@ -14,12 +14,14 @@ from drivers.usb6361_spec import AI_RESOLUTION_BITS, ai_code_width_v
 class Adc:
     def __init__(self, half_ranges_v: list[float]) -> None:
         self.code_width_v = np.array([ai_code_width_v(r) for r in half_ranges_v])[:, None]
+        self._codes_per_v = 1.0 / self.code_width_v  # within an ulp of dividing
         self.code_min = -(2 ** (AI_RESOLUTION_BITS - 1))
         self.code_max = 2 ** (AI_RESOLUTION_BITS - 1) - 1
 
     def quantise(self, volts: np.ndarray) -> None:
         """In place: volts -> the nearest code's voltage, clipped to the range."""
-        np.divide(volts, self.code_width_v, out=volts)
+        np.multiply(volts, self._codes_per_v, out=volts)
         np.rint(volts, out=volts)
-        np.clip(volts, self.code_min, self.code_max, out=volts)
+        np.minimum(volts, self.code_max, out=volts)
+        np.maximum(volts, self.code_min, out=volts)
         np.multiply(volts, self.code_width_v, out=volts)

@@ -49,9 +49,13 @@ class QuasiStaticLever:
         p = self.params
         rise_m_per_pa = p.duct_effective_area_m2 / p.free_tip_stiffness_n_per_m
         width = p.lift_transition_width_pa
+        np.multiply(line_pressure_pa, rise_m_per_pa, out=out_m)
+        if line_pressure_pa.max() < p.lift_onset_pressure_pa - 30.0 * width:
+            # 30 widths below the knee the lift is < 1e-13 of the width: nothing to add
+            np.minimum(out_m, p.glass_gap_m, out=out_m)
+            return
         x = (line_pressure_pa - p.lift_onset_pressure_pa) / width
         # softplus, written to stay finite for large |x|
         hinge_pa = width * (np.maximum(x, 0.0) + np.log1p(np.exp(-np.abs(x))))
-        np.multiply(line_pressure_pa, rise_m_per_pa, out=out_m)
         out_m -= (rise_m_per_pa + p.fall_slope_m_per_pa) * hinge_pa
-        np.clip(out_m, None, p.glass_gap_m, out=out_m)
+        np.minimum(out_m, p.glass_gap_m, out=out_m)

@@ -30,10 +30,13 @@ class OpticalPickup:
         self.params = params
 
     def output_v(
-        self, downward_displacement_m: np.ndarray, rng: np.random.Generator, out_v: np.ndarray
+        self, downward_displacement_m: np.ndarray, noise: np.ndarray, out_v: np.ndarray
     ) -> None:
+        """`noise` is standard normal, one per sample; it is scaled here."""
         p = self.params
-        np.clip(downward_displacement_m, -p.linear_half_range_m, p.linear_half_range_m, out=out_v)
+        np.minimum(downward_displacement_m, p.linear_half_range_m, out=out_v)
+        np.maximum(out_v, -p.linear_half_range_m, out=out_v)
         out_v *= p.sensitivity_v_per_m
         out_v += p.offset_v
-        out_v += rng.standard_normal(out_v.shape[0]) * p.noise_v_rms
+        noise *= p.noise_v_rms
+        out_v += noise

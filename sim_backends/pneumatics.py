@@ -67,8 +67,14 @@ class PneumaticLine:
             self._powers_cache[n] = powers
         return powers
 
-    def advance(self, out_pa: np.ndarray) -> None:
-        """Fill `out_pa` with the line pressure at each of the next len(out_pa) samples."""
+    def advance(self, out_pa: np.ndarray) -> list[tuple[int, int, float, float]]:
+        """Fill `out_pa` with the line pressure at each of the next len(out_pa) samples.
+
+        Returns the block's segments of constant duty as (first sample, length, target
+        pressure, initial deviation from target): within one, p[k] = target + deviation *
+        a**(k + 1), which lets the sensor downstream filter it exactly too.
+        """
+        segments = []
         n = out_pa.shape[0]
         start = self._sample_index
         end = start + n
@@ -84,8 +90,19 @@ class PneumaticLine:
             length = segment_end - (start + filled)
             target = self.static_pressure_pa(self._duty_at_pump)
             segment = out_pa[filled : filled + length]
-            np.multiply(self._powers(length), self.line_pressure_pa - target, out=segment)
+            deviation = self.line_pressure_pa - target
+            np.multiply(self._powers(length), deviation, out=segment)
             segment += target
+            segments.append((filled, length, target, deviation))
             self.line_pressure_pa = float(segment[-1])
             filled += length
         self._sample_index = end
+        return segments
+
+    @property
+    def decay_per_sample(self) -> float:
+        return self._decay_per_sample
+
+    def powers(self, n: int) -> np.ndarray:
+        """decay**(1..n), cached: shared with the sensor's exact filter."""
+        return self._powers(n)

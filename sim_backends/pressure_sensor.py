@@ -2,9 +2,12 @@
 
 Transfer function from the datasheet (hardware.md §1): Vout = Vs (0.018 P/kPa + 0.04),
 ratiometric in the supply. This part of the simulation adds what a real part adds: a
-part-to-part offset inside the datasheet's 0.088..0.313 V band, the 1 ms response time,
-output noise, and the supply's own noise and slow drift. Scripted faults (open wire,
-shorted output) replace the output.
+part-to-part offset inside the datasheet's 0.088..0.313 V band, a span error, the 1 ms
+response time, output noise, and the supply's own noise and slow drift.
+
+The response time is a first-order lag on the pressure. Its input, the line pressure, is
+piecewise a decaying exponential (sim_backends/pneumatics.py), so the lag is applied in
+closed form per segment: exact for any block length, and no filter library needed.
 """
 
 from __future__ import annotations
@@ -12,7 +15,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import lfilter, lfilter_zi
 
 
 @dataclass(frozen=True)
@@ -39,34 +41,61 @@ OFFSET_FRACTION = 0.04  # fraction of Vs at 0 kPa
 class SimulatedPressureSensor:
     def __init__(self, params: PressureSensorParameters, sample_rate_hz: float) -> None:
         self.params = params
-        self.sample_rate_hz = sample_rate_hz
         tau_s = params.response_time_s / np.log(9.0)
-        a = float(np.exp(-1.0 / (sample_rate_hz * tau_s)))
-        self._b = np.array([1.0 - a])
-        self._a = np.array([1.0, -a])
-        self._zi = lfilter_zi(self._b, self._a) * 0.0
-        self._primed = False
+        self._decay = float(np.exp(-1.0 / (sample_rate_hz * tau_s)))
+        self._powers_cache: dict[int, np.ndarray] = {}
+        self.sensed_pressure_pa: float | None = None  # the lagged pressure; None until primed
+        self._scratch: dict[int, np.ndarray] = {}
+
+    def _powers(self, n: int) -> np.ndarray:
+        powers = self._powers_cache.get(n)
+        if powers is None:
+            powers = self._decay ** np.arange(1, n + 1)
+            self._powers_cache[n] = powers
+        return powers
 
     def supply_v(self, time_s: float) -> float:
         p = self.params
-        return p.supply_nominal_v + p.supply_drift_v * np.sin(
-            2 * np.pi * time_s / p.supply_drift_period_s
-        )
+        phase = 2 * np.pi * time_s / p.supply_drift_period_s
+        return p.supply_nominal_v + p.supply_drift_v * np.sin(phase)
+
+    def sense(
+        self,
+        segments: list[tuple[int, int, float, float]],
+        line_decay: float,
+        line_powers,
+        out_pa: np.ndarray,
+    ) -> None:
+        """The lagged pressure for a block given as line segments p = u + D a**(k+1).
+
+        For s[k] = b s[k-1] + (1 - b) p[k] with s[-1] = s0 the solution is
+        s[k] = u + E a**(k+1) + (s0 - u - E) b**(k+1), E = (1 - b) D a / (a - b).
+        """
+        b = self._decay
+        a = line_decay
+        if abs(a - b) < 1e-12:  # equal time constants: the closed form degenerates
+            raise ValueError("sensor response time must differ from the line time constant")
+        for first, length, target, deviation in segments:
+            if self.sensed_pressure_pa is None:  # start settled, as after the warm-up
+                self.sensed_pressure_pa = target + deviation
+            e = (1.0 - b) * deviation * a / (a - b)
+            segment = out_pa[first : first + length]
+            np.multiply(line_powers(length), e, out=segment)
+            f = self.sensed_pressure_pa - target - e
+            segment += f * self._powers(length)
+            segment += target
+            self.sensed_pressure_pa = float(segment[-1])
 
     def output_v(
-        self,
-        line_pressure_pa: np.ndarray,
-        supply_v: float,
-        rng: np.random.Generator,
-        out_v: np.ndarray,
+        self, sensed_pa: np.ndarray, supply_v: float, noise: np.ndarray, out_v: np.ndarray
     ) -> None:
-        """Sensor output for a block of line pressures at (nearly) constant supply."""
+        """Sensor output for a block of (lagged) pressures at a constant supply.
+
+        `noise` is standard normal, one per sample; it is scaled here.
+        """
         p = self.params
-        if not self._primed:  # start settled at the first pressure, as after warm-up
-            self._zi = lfilter_zi(self._b, self._a) * line_pressure_pa[0]
-            self._primed = True
-        sensed_pa, self._zi = lfilter(self._b, self._a, line_pressure_pa, zi=self._zi)
         gain = supply_v * SENSITIVITY_PER_KPA * (1.0 + p.span_error_fraction) * 1e-3
         np.multiply(sensed_pa, gain, out=out_v)
         out_v += supply_v * OFFSET_FRACTION + p.offset_error_v
-        out_v += rng.standard_normal(out_v.shape[0]) * p.output_noise_v_rms
+        noise *= p.output_noise_v_rms
+        out_v += noise

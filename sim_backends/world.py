@@ -73,10 +73,10 @@ class SimWorld:
             return 1.0
         return self.commanded_duty_fraction
 
-    def _buffers(self, n: int) -> np.ndarray:
+    def _buffers(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         buffers = self._scratch.get(n)
         if buffers is None:
-            buffers = np.empty((4, n))
+            buffers = (np.empty((4, n)), np.empty((3, n), dtype=np.float32))
             self._scratch[n] = buffers
         return buffers
 
@@ -97,22 +97,31 @@ class SimWorld:
             # the fault starts inside this block: resolved at block boundaries, i.e. within
             # one loop period, which is as fine as anything downstream can see it
             self.line.command_duty(1.0)
-        buffers = self._buffers(n)
-        line_pa, sensor_v, displacement_m, pickup_v = buffers
-        self.line.advance(line_pa)
+        physics, noise = self._buffers(n)
+        line_pa, sensed_pa, displacement_m, pickup_v = physics
+        # one draw per block (rows: sensor, supply, pickup); float32 is ample for noise
+        self.rng.standard_normal(out=noise, dtype=np.float32)
+        segments = self.line.advance(line_pa)
+        self.pressure_sensor.sense(
+            segments, self.line.decay_per_sample, self.line.powers, sensed_pa
+        )
         supply_v = self.pressure_sensor.supply_v(t0)
-        self.pressure_sensor.output_v(line_pa, supply_v, self.rng, sensor_v)
+        sensor_v = sensed_pa  # converted in place: pressure is not needed after this
+        self.pressure_sensor.output_v(sensed_pa, supply_v, noise[0], sensor_v)
         self._apply_sensor_faults(sensor_v, supply_v, t0, n)
         self.lever.downward_displacement_m(line_pa, displacement_m)
-        self.pickup.output_v(displacement_m, self.rng, pickup_v)
+        self.pickup.output_v(displacement_m, noise[2], pickup_v)
         for row, name in enumerate(signals):
             if name == "pressure_sensor_output":
                 out_v[row] = sensor_v
             elif name == "deflection_signal":
                 out_v[row] = pickup_v
             elif name == "sensor_supply":
-                noise = self.params.pressure_sensor.supply_noise_v_rms
-                out_v[row] = supply_v + self.rng.standard_normal(n) * noise
+                supply_row = out_v[row]
+                np.multiply(
+                    noise[1], self.params.pressure_sensor.supply_noise_v_rms, out=supply_row
+                )
+                supply_row += supply_v
             else:
                 raise KeyError(f"the simulated world has no signal {name!r}; it has {SIGNALS}")
         self.sample_index += n

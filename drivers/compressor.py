@@ -1,0 +1,54 @@
+"""The micro-compressor: a drive level from the controller -> a PWM duty at the pump.
+
+A diaphragm pump does not turn below a stall duty (hardware.md §3), so the controller's
+drive 0..1 is mapped onto [stall, max] with 0 meaning off. The controller then sees a
+plant without a dead band, and the maximum duty is a hard limit the controller cannot pass.
+"""
+
+from __future__ import annotations
+
+from drivers.errors import LimitError
+from drivers.interfaces import PwmOutput
+
+
+class Compressor:
+    def __init__(
+        self, pwm: PwmOutput, *, stall_duty_fraction: float, max_duty_fraction: float
+    ) -> None:
+        if not 0.0 <= stall_duty_fraction < max_duty_fraction <= 1.0:
+            raise LimitError(
+                f"compressor: need 0 <= stall duty ({stall_duty_fraction}) < max duty "
+                f"({max_duty_fraction}) <= 1"
+            )
+        self.pwm = pwm
+        self.stall_duty_fraction = stall_duty_fraction
+        self.max_duty_fraction = max_duty_fraction
+        self.drive_fraction = 0.0
+
+    def duty_for(self, drive_fraction: float) -> float:
+        if not 0.0 <= drive_fraction <= 1.0:
+            raise LimitError(f"compressor: drive {drive_fraction!r} is outside 0..1")
+        if drive_fraction == 0.0:
+            return 0.0
+        span = self.max_duty_fraction - self.stall_duty_fraction
+        return self.stall_duty_fraction + drive_fraction * span
+
+    def start(self) -> None:
+        self.pwm.start()
+        self.drive_fraction = 0.0
+
+    def set_drive(self, drive_fraction: float) -> float:
+        """Set the drive (0 = off, 1 = max duty); returns the duty now at the pump."""
+        duty = self.duty_for(drive_fraction)
+        self.pwm.set_duty(duty)
+        self.drive_fraction = drive_fraction
+        return duty
+
+    def off(self) -> None:
+        """Pump off. Safe to call at any time, from any state, more than once."""
+        self.drive_fraction = 0.0
+        self.pwm.safe_off()
+
+    def close(self) -> None:
+        self.drive_fraction = 0.0
+        self.pwm.close()

@@ -1,0 +1,303 @@
+"""The rig configuration: a TOML file, validated as a whole before anything moves.
+
+The schema below is the one description of every key: its type, unit, bounds and default.
+Loading collects every problem (unknown key, missing section, wrong unit, out of range)
+and reports them together in one line, each naming its key, so a config is fixed in one
+pass. The result is a `RigConfig` of plain floats in the units their names say.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from drivers.interfaces import AnalogChannel
+from rig.errors import UsageError
+from rig.units import to_unit
+
+REQUIRED = object()
+BACKENDS = ("sim", "nidaqmx", "nidaqmx-sim", "pwm-board-sim")
+CHANNEL_NAMES = ("pressure_sensor_output", "sensor_supply", "deflection_signal")
+
+
+@dataclass(frozen=True)
+class Key:
+    """One config key: `unit` for quantities (value given as text with a unit)."""
+
+    kind: type = float
+    unit: str | None = None
+    minimum: float | None = None
+    maximum: float | None = None
+    choices: tuple[str, ...] | None = None
+    default: Any = REQUIRED
+
+
+SCHEMA: dict[str, dict[str, Key]] = {
+    "rig": {
+        "name": Key(str),
+        "backend": Key(str, choices=BACKENDS, default="sim"),
+        "calibration_dir": Key(str, default=""),
+    },
+    "components": {
+        "cantilever": Key(str),
+        "holder": Key(str),
+        "pressure_sensor": Key(str),
+    },
+    "daq": {
+        "device": Key(str),
+        "grpc_address": Key(str, default=""),
+        "sample_rate": Key(float, "Hz", 1_000.0, 500_000.0),
+    },
+    "compressor": {
+        "pwm": Key(str, choices=("counter", "serial-board")),
+        "counter": Key(str, default="Dev1/ctr0"),
+        "pwm_frequency": Key(float, "Hz", 100.0, 100_000.0),
+        "stall_duty": Key(float, None, 0.0, 0.9),
+        "max_duty": Key(float, None, 0.05, 1.0),
+        "serial_port": Key(str, default=""),
+    },
+    "control": {
+        "loop_rate": Key(float, "Hz", 1.0, 5_000.0),
+        "gain": Key(float, "1/kPa", 1e-6, 100.0),
+        "integral_time": Key(float, "s", 1e-4, math.inf),
+        "derivative_time": Key(float, "s", 0.0, 10.0, default="0s"),
+        "derivative_filter": Key(float, None, 1.0, 100.0, default=10.0),
+        "rate_limit": Key(float, "1/s", 1e-3, 1e6),
+        "setpoint_weight": Key(float, None, 0.0, 1.0, default=1.0),
+    },
+    "sweep": {
+        "settle_band": Key(float, "kPa", 1e-4, 5.0),
+        "settle_hold": Key(float, "s", 0.0, 60.0),
+        "max_settle": Key(float, "s", 0.1, 600.0),
+        "zero_time": Key(float, "s", 0.01, 10.0),
+    },
+    "safety": {
+        "max_pressure": Key(float, "kPa", 0.5, 50.0),
+        "watchdog_timeout": Key(float, "s", 0.05, 60.0),
+    },
+}
+CHANNEL_SCHEMA = {
+    "physical": Key(str),
+    "min": Key(float, "V", -10.0, 10.0),
+    "max": Key(float, "V", -10.0, 10.0),
+    "terminal": Key(str, choices=("RSE", "NRSE", "DIFF"), default="RSE"),
+}
+OPTIONAL_SECTIONS = {"sim"}
+SIM_KEYS = {"seed", "faults"}
+FAULT_KEYS = (
+    "sensor_wire_open_at",
+    "sensor_output_shorted_at",
+    "pump_stuck_on_at",
+    "daq_overflow_at",
+)
+
+
+@dataclass(frozen=True)
+class RigConfig:
+    source: str
+    """Where it was read from (a path, or 'shipped:sim.toml')."""
+    text: str
+    """The TOML exactly as read: stored in every run file."""
+    values: dict[str, dict[str, Any]]
+    """Resolved values, floats in the schema's units (Hz, kPa, s, V, 1/kPa, 1/s)."""
+    channels: tuple[AnalogChannel, ...]
+    sim_seed: int
+    sim_faults_s: dict[str, float]
+
+    def __getitem__(self, section: str) -> dict[str, Any]:
+        return self.values[section]
+
+    @property
+    def block_samples(self) -> int:
+        """Samples per channel per control-loop iteration."""
+        return max(1, round(self["daq"]["sample_rate"] / self["control"]["loop_rate"]))
+
+    def resolved(self) -> dict[str, Any]:
+        """A JSON-ready view of every resolved value, with units in the key names."""
+        out: dict[str, Any] = {}
+        for section, keys in self.values.items():
+            out[section] = {}
+            for name, value in keys.items():
+                unit = SCHEMA[section][name].unit
+                out[section][f"{name}_{_unit_suffix(unit)}" if unit else name] = value
+        out["daq"]["channels"] = [
+            {
+                "name": c.name,
+                "physical": c.physical_channel,
+                "min_v": c.min_v,
+                "max_v": c.max_v,
+                "terminal": c.terminal,
+            }
+            for c in self.channels
+        ]
+        out["sim"] = {"seed": self.sim_seed, "faults_s": dict(self.sim_faults_s)}
+        return out
+
+
+def _unit_suffix(unit: str) -> str:
+    return unit.replace("1/", "per_").replace("/", "_per_")
+
+
+def shipped_config_text(name: str = "sim.toml") -> str:
+    return resources.files("rig.configs").joinpath(name).read_text(encoding="utf-8")
+
+
+def load_config(path: str | Path | None = None) -> RigConfig:
+    """Read and validate a rig config; None means the shipped simulated rig."""
+    if path is None:
+        return parse_config(shipped_config_text(), source="shipped:sim.toml")
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise UsageError(f"config file {path} does not exist") from None
+    except OSError as exc:
+        raise UsageError(f"config file {path} cannot be read: {exc.strerror}") from None
+    return parse_config(text, source=str(path))
+
+
+def parse_config(text: str, *, source: str) -> RigConfig:
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise UsageError(f"config {source}: not valid TOML: {exc}") from None
+    problems: list[str] = []
+    values: dict[str, dict[str, Any]] = {}
+    for section in raw:
+        if section not in SCHEMA and section not in OPTIONAL_SECTIONS:
+            problems.append(f"unknown section [{section}]")
+    for section, keys in SCHEMA.items():
+        given = raw.get(section)
+        if given is None:
+            problems.append(f"missing section [{section}]")
+            continue
+        if not isinstance(given, dict):
+            problems.append(f"[{section}] must be a table")
+            continue
+        extra = {"channels"} if section == "daq" else set()
+        values[section] = _read_table(section, given, keys, problems, extra)
+    channels = _read_channels(raw.get("daq", {}), problems)
+    seed, faults = _read_sim(raw.get("sim", {}), problems)
+    if not problems:
+        _cross_checks(values, channels, problems)
+    if problems:
+        raise UsageError(f"config {source}: " + "; ".join(problems))
+    return RigConfig(source, text, values, channels, seed, faults)
+
+
+def _read_table(section, given, keys, problems, extra=frozenset()) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for name in given:
+        if name not in keys and name not in extra:
+            problems.append(f"unknown key [{section}] {name}")
+    for name, key in keys.items():
+        where = f"[{section}] {name}"
+        if name not in given:
+            if key.default is REQUIRED:
+                problems.append(f"missing key {where}")
+                continue
+            raw_value = key.default
+        else:
+            raw_value = given[name]
+        try:
+            out[name] = _read_value(where, raw_value, key)
+        except UsageError as exc:
+            problems.append(str(exc))
+    return out
+
+
+def _read_value(where: str, raw_value: Any, key: Key) -> Any:
+    if isinstance(raw_value, str) and raw_value.strip().upper().startswith("FILL IN"):
+        raise UsageError(f"{where} still says {raw_value!r}: fill it in")
+    if key.kind is str:
+        if not isinstance(raw_value, str):
+            raise UsageError(f"{where} must be text, got {raw_value!r}")
+        if key.choices and raw_value not in key.choices:
+            raise UsageError(f"{where} = {raw_value!r} is not one of {', '.join(key.choices)}")
+        return raw_value
+    if key.unit is None:
+        if isinstance(raw_value, bool) or not isinstance(raw_value, int | float):
+            raise UsageError(f"{where} must be a plain number, got {raw_value!r}")
+        value = float(raw_value)
+    else:
+        value = to_unit(raw_value, key.unit, name=where)
+    if not math.isfinite(value) and not (math.isinf(value) and key.maximum == math.inf):
+        raise UsageError(f"{where} must be finite, got {raw_value!r}")
+    unit = f" {key.unit}" if key.unit else ""
+    if key.minimum is not None and value < key.minimum:
+        raise UsageError(f"{where} = {raw_value!r} is below the minimum {key.minimum:g}{unit}")
+    if key.maximum is not None and value > key.maximum:
+        raise UsageError(f"{where} = {raw_value!r} is above the maximum {key.maximum:g}{unit}")
+    return value
+
+
+def _read_channels(daq: dict, problems: list[str]) -> tuple[AnalogChannel, ...]:
+    given = daq.get("channels") if isinstance(daq, dict) else None
+    if not isinstance(given, dict):
+        problems.append("missing section [daq.channels]")
+        return ()
+    channels = []
+    for name in given:
+        if name not in CHANNEL_NAMES:
+            problems.append(
+                f"unknown channel [daq.channels.{name}] (known: {', '.join(CHANNEL_NAMES)})"
+            )
+    for name in CHANNEL_NAMES:
+        table = given.get(name)
+        if not isinstance(table, dict):
+            problems.append(f"missing section [daq.channels.{name}]")
+            continue
+        before = len(problems)
+        v = _read_table(f"daq.channels.{name}", table, CHANNEL_SCHEMA, problems)
+        if len(problems) > before:
+            continue
+        if v["min"] >= v["max"]:
+            problems.append(f"[daq.channels.{name}] min must be below max")
+            continue
+        channels.append(AnalogChannel(name, v["physical"], v["min"], v["max"], v["terminal"]))
+    return tuple(channels)
+
+
+def _read_sim(sim: Any, problems: list[str]) -> tuple[int, dict[str, float]]:
+    if not isinstance(sim, dict):
+        problems.append("[sim] must be a table")
+        return 0, {}
+    for name in sim:
+        if name not in SIM_KEYS:
+            problems.append(f"unknown key [sim] {name}")
+    seed = sim.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        problems.append(f"[sim] seed must be a whole number >= 0, got {seed!r}")
+        seed = 0
+    faults: dict[str, float] = {}
+    for name, value in (sim.get("faults") or {}).items():
+        if name not in FAULT_KEYS:
+            problems.append(f"unknown key [sim.faults] {name} (known: {', '.join(FAULT_KEYS)})")
+            continue
+        try:
+            faults[name] = _read_value(f"[sim.faults] {name}", value, Key(float, "s", 0.0))
+        except UsageError as exc:
+            problems.append(str(exc))
+    return seed, faults
+
+
+def _cross_checks(values, channels, problems) -> None:
+    compressor = values["compressor"]
+    if compressor["stall_duty"] >= compressor["max_duty"]:
+        problems.append("[compressor] stall_duty must be below max_duty")
+    if compressor["pwm"] == "serial-board" and not compressor["serial_port"]:
+        if values["rig"]["backend"] != "pwm-board-sim":
+            problems.append('[compressor] serial_port is needed when pwm = "serial-board"')
+    daq, control = values["daq"], values["control"]
+    if control["loop_rate"] > daq["sample_rate"] / 10:
+        problems.append("[control] loop_rate must be at most a tenth of [daq] sample_rate")
+    aggregate = daq["sample_rate"] * len(channels)
+    if aggregate > 1.0e6:
+        problems.append(
+            f"[daq] sample_rate x {len(channels)} channels = {aggregate:g} S/s exceeds the "
+            "USB-6361's 1 MS/s aggregate"
+        )

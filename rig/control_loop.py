@@ -1,0 +1,195 @@
+"""The pressure control loop, clocked by the DAQ.
+
+One iteration: block on the next block of samples (this is the only wait), convert the
+newest block to pressure and deflection, run the safety checks, update the PID, write the
+new duty, append everything to the run file. No sleep and no wall clock for control: on
+hardware the read waits for the hardware, in simulation it advances the world, so the
+same code runs both and a simulated run is repeatable sample for sample.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from drivers.compressor import Compressor
+from drivers.interfaces import AnalogInputStream
+from drivers.mpxv5050gp import Mpxv5050gp
+from drivers.optical_pickup import OpticalPickupReadout
+from rig.pid import Pid
+from rig.runfile import RunFileWriter
+from rig.safety import LoopWatchdog, SafetyMonitor, SafetyTrip
+
+CONTROL_TABLE = "control"
+
+
+@dataclass
+class BlockStats:
+    """What one block of samples says, in lab units."""
+
+    time_s: float
+    """Sample-clock time at the end of the block."""
+    pressure_kpa: float
+    displacement_um: float
+    duty_fraction: float
+    n: int
+    pressure_sum: float
+    pressure_sum_sq: float
+    displacement_sum: float
+    displacement_sum_sq: float
+
+
+class PressureLoop:
+    def __init__(
+        self,
+        *,
+        daq: AnalogInputStream,
+        compressor: Compressor,
+        sensor: Mpxv5050gp,
+        pickup: OpticalPickupReadout,
+        pid: Pid,
+        safety: SafetyMonitor,
+        run_file: RunFileWriter,
+        block_samples: int,
+        watchdog: LoopWatchdog | None = None,
+    ) -> None:
+        self.daq = daq
+        self.compressor = compressor
+        self.sensor = sensor
+        self.pickup = pickup
+        self.pid = pid
+        self.safety = safety
+        self.run_file = run_file
+        self.watchdog = watchdog
+        names = [c.name for c in daq.channels]
+        self._i_output = names.index("pressure_sensor_output")
+        self._i_supply = names.index("sensor_supply")
+        self._i_deflection = names.index("deflection_signal")
+        self.block_samples = block_samples
+        self.dt_s = block_samples / daq.sample_rate_hz
+        self._block_v = np.empty((len(names), block_samples))
+        self._pressure_kpa = np.empty(block_samples)
+        self._displacement_um = np.empty(block_samples)
+        self.setpoint_kpa: float | None = None
+        self.step_index = -1
+        self.last: BlockStats | None = None
+
+    @property
+    def time_s(self) -> float:
+        return self.daq.samples_acquired / self.daq.sample_rate_hz
+
+    def start(self) -> None:
+        self.compressor.start()
+        self.daq.start()
+
+    def regulate(self, setpoint_kpa: float | None, step_index: int) -> None:
+        """Hold `setpoint_kpa` from the next block on; None (or 0) means pump off."""
+        self.step_index = step_index
+        if not setpoint_kpa:
+            self.setpoint_kpa = None
+            self.compressor.off()
+            return
+        if self.setpoint_kpa is None:  # taking over from "off": bumpless
+            measured = self.last.pressure_kpa if self.last else 0.0
+            self.pid.start(setpoint_kpa, measured, self.compressor.drive_fraction)
+        self.setpoint_kpa = setpoint_kpa
+
+    def zero(self, duration_s: float) -> tuple[float, float]:
+        """Pump off, average for `duration_s`, and re-zero the pressure sensor and pickup.
+
+        Returns (mean sensor output V, mean pickup V). Refused (SensorFaultError) if the
+        sensor's zero is outside the datasheet offset band.
+        """
+        self.regulate(None, self.step_index)
+        blocks = max(1, round(duration_s / self.dt_s))
+        sums = np.zeros(3)
+        for _ in range(blocks):
+            self._read_block()
+            sums += self._block_v[[self._i_output, self._i_supply, self._i_deflection]].mean(axis=1)
+            self._log_block(float("nan"), float("nan"))
+        mean_output_v, mean_supply_v, mean_pickup_v = sums / blocks
+        self.sensor = self.sensor.zeroed(mean_output_v, mean_supply_v)
+        self.pickup = self.pickup.zeroed(mean_pickup_v)
+        return float(mean_output_v / mean_supply_v), float(mean_pickup_v)
+
+    def _read_block(self) -> None:
+        self.daq.read_into(self._block_v)
+        if self.watchdog is not None:
+            self.watchdog.kick()
+        self.run_file.append_raw(self._block_v)
+
+    def step(self) -> BlockStats:
+        """One loop iteration on the next block of samples."""
+        self._read_block()
+        output_v = self._block_v[self._i_output]
+        supply_v = self._block_v[self._i_supply]
+        pressure = self._pressure_kpa
+        np.divide(output_v, supply_v, out=pressure)
+        pressure -= self.sensor.offset_fraction
+        pressure /= self.sensor.sensitivity_per_kpa
+        displacement = self._displacement_um
+        np.subtract(self._block_v[self._i_deflection], self.pickup.zero_v, out=displacement)
+        displacement *= self.pickup.sensitivity_nm_per_v * 1e-3
+        time_s = self.time_s
+        n = pressure.shape[0]
+        if self.watchdog is not None and self.watchdog.expired:
+            raise SafetyTrip(
+                f"loop stalled for more than {self.watchdog.timeout_s:g} s of wall time "
+                f"before t = {time_s:.3f} s; the watchdog switched the pump off"
+            )
+        self.safety.check(
+            self.sensor,
+            mean_output_v=float(output_v.sum()) / n,
+            mean_supply_v=float(supply_v.sum()) / n,
+            peak_pressure_kpa=float(pressure.max()),
+            time_s=time_s,
+        )
+        p_sum = float(pressure.sum())
+        d_sum = float(displacement.sum())
+        stats = BlockStats(
+            time_s=time_s,
+            pressure_kpa=p_sum / n,
+            displacement_um=d_sum / n,
+            duty_fraction=0.0,
+            n=n,
+            pressure_sum=p_sum,
+            pressure_sum_sq=float(pressure @ pressure),
+            displacement_sum=d_sum,
+            displacement_sum_sq=float(displacement @ displacement),
+        )
+        if self.setpoint_kpa is not None:
+            drive = self.pid.update(self.setpoint_kpa, stats.pressure_kpa, self.dt_s)
+            self.compressor.set_drive(drive)
+        stats.duty_fraction = self.compressor.pwm.duty_fraction
+        self.last = stats
+        self._log_block(stats.pressure_kpa, stats.displacement_um)
+        return stats
+
+    def _log_block(self, pressure_kpa: float, displacement_um: float) -> None:
+        self.run_file.append_row(
+            CONTROL_TABLE,
+            (
+                self.time_s,
+                self.setpoint_kpa or 0.0,
+                pressure_kpa,
+                self.compressor.drive_fraction,
+                self.compressor.pwm.duty_fraction,
+                displacement_um,
+                self.step_index,
+            ),
+        )
+        self.run_file.flush_if_due()
+
+    def shutdown(self) -> list[str]:
+        """Pump off, acquisition stopped. Always runs every part; returns what failed."""
+        problems = []
+        for what, action in (
+            ("switching the compressor off", self.compressor.off),
+            ("stopping the DAQ", self.daq.stop),
+        ):
+            try:
+                action()
+            except Exception as exc:
+                problems.append(f"{what} failed: {exc}")
+        return problems

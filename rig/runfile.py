@@ -1,0 +1,278 @@
+"""The run file: one HDF5 file per run, written while the run goes on (SWMR).
+
+Layout (docs/run-file.md is the full description):
+
+    /                      NXroot; format, format_version, run_uid, protocol, backend,
+                           status, error, started_at, finished_at, software_version,
+                           git_commit, config_toml, config_json, calibration_json, ...
+    /entry                 NXentry, @default -> the protocol's main plot
+    /entry/daq/<channel>   raw samples at the full rate as int16 ADC codes
+                           (volts = code * scale_factor + add_offset)
+    /entry/control/...     the control log at loop rate (NXdata: pressure vs time)
+    /entry/steps/...       one row per protocol step (sweeps)
+    /entry/<plot>          NXdata linking step columns (e.g. deflection vs pressure)
+
+Every dataset exists before SWMR starts; afterwards data is only appended and flushed,
+at least every `flush_interval_s` of wall time, so a crash loses at most that much and
+another process can read the file throughout. The final status is written after the
+SWMR session is closed, by reopening the file normally: attribute writes under SWMR are
+fragile (h5py issue #1910). A file whose status is still "running" with no writer alive
+was interrupted (power cut, SIGKILL); its data up to the last flush is intact.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+import uuid
+from collections.abc import Sequence
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+FORMAT = "afm-rig-run"
+FORMAT_VERSION = "1.0"
+STATUSES = ("running", "complete", "aborted", "failed")
+
+
+def utc_now_iso() -> str:
+    return datetime.now(UTC).isoformat(timespec="milliseconds").replace("+00:00", "Z")
+
+
+@dataclass(frozen=True)
+class RawChannel:
+    name: str
+    physical_channel: str
+    half_range_v: float
+    code_width_v: float
+
+
+@dataclass(frozen=True)
+class Column:
+    name: str
+    unit: str
+    description: str
+    dtype: str = "f8"
+
+
+@dataclass(frozen=True)
+class PlotSpec:
+    """An NXdata group made of links to columns of a table group."""
+
+    group: str
+    table: str
+    signal: str
+    axis: str
+    errors: str | None = None
+    title: str = ""
+
+
+class RunFileWriter:
+    def __init__(
+        self,
+        path: Path,
+        *,
+        root_attrs: dict[str, Any],
+        raw_channels: Sequence[RawChannel],
+        sample_rate_hz: float,
+        tables: dict[str, Sequence[Column]],
+        plots: Sequence[PlotSpec],
+        default_plot: str,
+        flush_interval_s: float = 0.25,
+        raw_stage_samples: int = 131_072,
+    ) -> None:
+        self.path = Path(path)
+        self.root_attrs = root_attrs
+        self.raw_channels = tuple(raw_channels)
+        self.sample_rate_hz = sample_rate_hz
+        self.tables = {name: tuple(columns) for name, columns in tables.items()}
+        self.plots = tuple(plots)
+        self.default_plot = default_plot
+        self.flush_interval_s = flush_interval_s
+        self.run_uid = uuid.uuid4().hex
+        code_width = np.array([c.code_width_v for c in self.raw_channels])[:, None]
+        self._codes_per_v = 1.0 / code_width
+        self._scratch: dict[int, np.ndarray] = {}
+        self._stage = np.empty((len(self.raw_channels), raw_stage_samples), dtype=np.int16)
+        self._staged = 0
+        self._raw_written = 0
+        self._rows: dict[str, list[tuple]] = {name: [] for name in self.tables}
+        self._table_lengths = {name: 0 for name in self.tables}
+        self._file: h5py.File | None = None
+        self._last_flush = time.monotonic()
+        self.closed = False
+
+    # -- creation -------------------------------------------------------------------
+    def create(self) -> None:
+        """Create the whole layout, then start SWMR. Refuses to overwrite an existing file."""
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        f = h5py.File(self.path, "x", libver="latest")
+        self._file = f
+        attrs = {
+            "NX_class": "NXroot",
+            "default": "entry",
+            "format": FORMAT,
+            "format_version": FORMAT_VERSION,
+            "run_uid": self.run_uid,
+            "status": "running",
+            "error": "",
+            "started_at": utc_now_iso(),
+            "finished_at": "",
+            "file_name": self.path.name,
+            "creator": "rig (afm-airstream-rig)",
+        }
+        attrs.update(self.root_attrs)
+        for key, value in attrs.items():
+            f.attrs[key] = value
+        entry = f.create_group("entry")
+        entry.attrs["NX_class"] = "NXentry"
+        entry.attrs["default"] = self.default_plot
+        entry.create_dataset("start_time", data=attrs["started_at"])
+        daq = entry.create_group("daq")
+        daq.attrs["NX_class"] = "NXcollection"
+        daq.attrs["sample_rate_hz"] = self.sample_rate_hz
+        daq.attrs["description"] = "raw analog input samples at the full DAQ rate, every sample"
+        for channel in self.raw_channels:
+            d = daq.create_dataset(
+                channel.name,
+                shape=(0,),
+                maxshape=(None,),
+                dtype="i2",
+                chunks=(65_536,),
+                # uncompressed: noise-dominated codes gain < 2x from gzip, at a cost of
+                # half the simulated sweep's speed, and any HDF5 reader opens them
+            )
+            d.attrs["units"] = "V"
+            d.attrs["scale_factor"] = channel.code_width_v
+            d.attrs["add_offset"] = 0.0
+            d.attrs["sample_rate_hz"] = self.sample_rate_hz
+            d.attrs["physical_channel"] = channel.physical_channel
+            d.attrs["range_v"] = [-channel.half_range_v, channel.half_range_v]
+            d.attrs["description"] = "16-bit ADC codes; volts = code * scale_factor + add_offset"
+        for table, columns in self.tables.items():
+            group = entry.create_group(table)
+            group.attrs["NX_class"] = "NXcollection"
+            for column in columns:
+                d = group.create_dataset(
+                    column.name, shape=(0,), maxshape=(None,), dtype=column.dtype, chunks=(4096,)
+                )
+                d.attrs["units"] = column.unit
+                d.attrs["long_name"] = f"{column.description} ({column.unit})"
+        for plot in self.plots:
+            group = entry.create_group(plot.group)
+            group.attrs["NX_class"] = "NXdata"
+            group.attrs["signal"] = plot.signal
+            group.attrs["axes"] = plot.axis
+            group.attrs[f"{plot.axis}_indices"] = 0
+            if plot.title:
+                group.create_dataset("title", data=plot.title)
+            table = entry[plot.table]
+            group[plot.signal] = table[plot.signal]  # hard links: one dataset, two names
+            group[plot.axis] = table[plot.axis]
+            if plot.errors:
+                group[f"{plot.signal}_errors"] = table[plot.errors]
+        f.swmr_mode = True
+        self._last_flush = time.monotonic()
+
+    # -- appending ------------------------------------------------------------------
+    def append_raw(self, block_v: np.ndarray) -> None:
+        """Store a block of volts (n_channels, n) as ADC codes."""
+        n = block_v.shape[1]
+        scratch = self._scratch.get(n)
+        if scratch is None:
+            scratch = self._scratch[n] = np.empty_like(block_v)
+        np.multiply(block_v, self._codes_per_v, out=scratch)
+        np.rint(scratch, out=scratch)
+        done = 0
+        while done < n:
+            take = min(n - done, self._stage.shape[1] - self._staged)
+            self._stage[:, self._staged : self._staged + take] = scratch[:, done : done + take]
+            self._staged += take
+            done += take
+            if self._staged == self._stage.shape[1]:
+                self._write_raw()
+
+    def append_row(self, table: str, row: tuple) -> None:
+        self._rows[table].append(row)
+
+    def flush_if_due(self) -> None:
+        if time.monotonic() - self._last_flush >= self.flush_interval_s:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write everything staged and publish it to readers."""
+        f = self._require_open()
+        self._write_raw()
+        for table, rows in self._rows.items():
+            if not rows:
+                continue
+            group = f["entry"][table]
+            start = self._table_lengths[table]
+            columns = list(zip(*rows, strict=True))
+            for column, values in zip(self.tables[table], columns, strict=True):
+                d = group[column.name]
+                d.resize((start + len(rows),))
+                d[start:] = np.asarray(values, dtype=column.dtype)
+            self._table_lengths[table] = start + len(rows)
+            rows.clear()
+        f.flush()
+        self._last_flush = time.monotonic()
+
+    def _write_raw(self) -> None:
+        if self._staged == 0:
+            return
+        daq = self._require_open()["entry"]["daq"]
+        start, end = self._raw_written, self._raw_written + self._staged
+        for row, channel in enumerate(self.raw_channels):
+            d = daq[channel.name]
+            d.resize((end,))
+            d[start:end] = self._stage[row, : self._staged]
+        self._raw_written = end
+        self._staged = 0
+
+    def _require_open(self) -> h5py.File:
+        if self._file is None:
+            raise RuntimeError("run file is not open")
+        return self._file
+
+    @property
+    def raw_samples_written(self) -> int:
+        return self._raw_written + self._staged
+
+    # -- closing --------------------------------------------------------------------
+    def close(self, status: str, error: str = "", extra_attrs: dict[str, Any] | None = None):
+        """Write what is staged, end SWMR, and record the final status. Idempotent.
+
+        Whatever fails here, the data already flushed stays readable; the status write is
+        attempted even if the last data write failed.
+        """
+        if self.closed:
+            return
+        if status not in STATUSES:
+            raise ValueError(f"status must be one of {STATUSES}")
+        self.closed = True
+        write_error = ""
+        try:
+            if self._file is not None:
+                try:
+                    self.flush()
+                except Exception as exc:  # keep going: the status must still be written
+                    write_error = f"; the last data write failed: {exc}"
+                self._file.close()
+        finally:
+            self._file = None
+            with h5py.File(self.path, "r+", libver="latest") as f:
+                f.attrs["status"] = status
+                f.attrs["error"] = (error or "") + write_error
+                f.attrs["finished_at"] = utc_now_iso()
+                for key, value in (extra_attrs or {}).items():
+                    f.attrs[key] = value
+                f["entry"].create_dataset("end_time", data=f.attrs["finished_at"])
+
+
+def json_attr(value: Any) -> str:
+    return json.dumps(value, sort_keys=True, default=str)
