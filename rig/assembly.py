@@ -65,7 +65,7 @@ def _assemble_sim(config: RigConfig, seed: int) -> AssembledRig:
     from sim_backends.world import SimWorld
 
     world = SimWorld(world_parameters(config), seed=seed)
-    daq = SimulatedAnalogInput(world, config.channels)
+    daq = SimulatedAnalogInput(world, config.channels, pace=config.sim_pace)
     pwm = SimulatedPwm(world, frequency_hz=config["compressor"]["pwm_frequency"])
     return AssembledRig(
         backend="sim",

@@ -87,7 +87,7 @@ CHANNEL_SCHEMA = {
     "terminal": Key(str, choices=("RSE", "NRSE", "DIFF"), default="RSE"),
 }
 OPTIONAL_SECTIONS = {"sim"}
-SIM_KEYS = {"seed", "faults"}
+SIM_KEYS = {"seed", "faults", "pace"}
 FAULT_KEYS = (
     "sensor_wire_open_at",
     "sensor_output_shorted_at",
@@ -107,6 +107,8 @@ class RigConfig:
     channels: tuple[AnalogChannel, ...]
     sim_seed: int
     sim_faults_s: dict[str, float]
+    sim_pace: float = 0.0
+    """Simulated DAQ speed as a multiple of real time; 0 = as fast as the host can."""
 
     def __getitem__(self, section: str) -> dict[str, Any]:
         return self.values[section]
@@ -134,7 +136,11 @@ class RigConfig:
             }
             for c in self.channels
         ]
-        out["sim"] = {"seed": self.sim_seed, "faults_s": dict(self.sim_faults_s)}
+        out["sim"] = {
+            "seed": self.sim_seed,
+            "faults_s": dict(self.sim_faults_s),
+            "pace": self.sim_pace,
+        }
         return out
 
 
@@ -182,11 +188,18 @@ def parse_config(text: str, *, source: str) -> RigConfig:
         values[section] = _read_table(section, given, keys, problems, extra)
     channels = _read_channels(raw.get("daq", {}), problems)
     seed, faults = _read_sim(raw.get("sim", {}), problems)
+    pace = 0.0
+    sim = raw.get("sim", {})
+    if isinstance(sim, dict) and "pace" in sim:
+        try:
+            pace = _read_value("[sim] pace", sim["pace"], Key(float, None, 0.0, 1000.0))
+        except UsageError as exc:
+            problems.append(str(exc))
     if not problems:
         _cross_checks(values, channels, problems)
     if problems:
         raise UsageError(f"config {source}: " + "; ".join(problems))
-    return RigConfig(source, text, values, channels, seed, faults)
+    return RigConfig(source, text, values, channels, seed, faults, pace)
 
 
 def _read_table(section, given, keys, problems, extra=frozenset()) -> dict[str, Any]:

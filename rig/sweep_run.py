@@ -175,6 +175,7 @@ def run_sweep(
         default_plot="deflection_vs_pressure",
     )
     status, error, steps, sim_time = "failed", "", [], 0.0
+    zeros: dict[str, float] = {}
     with _termination_as_abort():
         try:
             with assemble(config, backend, seed) as rig:
@@ -202,6 +203,10 @@ def run_sweep(
                     status = "complete"
                 finally:
                     sim_time = loop.time_s
+                    zeros = {
+                        "pressure_zero_fraction": loop.sensor.offset_fraction,
+                        "deflection_zero_v": loop.pickup.zero_v,
+                    }
                     problems = loop.shutdown()
                     if problems and status == "complete":
                         status, error = "failed", "; ".join(problems)
@@ -216,5 +221,5 @@ def run_sweep(
             status, error = "failed", f"{type(exc).__name__}: {exc}"
         finally:
             if run_file._file is not None or path.exists():
-                run_file.close(status, error, {"simulated_time_s": sim_time})
+                run_file.close(status, error, {"simulated_time_s": sim_time, **zeros})
     return SweepOutcome(path, status, error, steps, sim_time)

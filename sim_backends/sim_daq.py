@@ -6,6 +6,8 @@ nidaqmx driver (drivers/interfaces.py), and reading is what moves the world's cl
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from drivers.errors import DaqOverflowError, DeviceError, LimitError
@@ -16,7 +18,12 @@ from sim_backends.world import SIGNALS, SimWorld
 
 
 class SimulatedAnalogInput:
-    def __init__(self, world: SimWorld, channels: tuple[AnalogChannel, ...]) -> None:
+    def __init__(
+        self, world: SimWorld, channels: tuple[AnalogChannel, ...], *, pace: float = 0.0
+    ) -> None:
+        """`pace` > 0 makes reads wait like hardware does, at `pace` x real time (for
+        watching a run live); 0 returns every block at once. Either way the data are the
+        same: only the device emulation looks at the wall clock, never the world."""
         for channel in channels:
             if channel.name not in SIGNALS:
                 raise DeviceError(
@@ -33,6 +40,8 @@ class SimulatedAnalogInput:
         self.adc = Adc([ai_range_for(c.min_v, c.max_v) for c in channels])
         self._running = False
         self._samples_acquired = 0
+        self.pace = pace
+        self._started_wall_s = 0.0
 
     @property
     def channels(self) -> tuple[AnalogChannel, ...]:
@@ -48,6 +57,7 @@ class SimulatedAnalogInput:
 
     def start(self) -> None:
         self._running = True
+        self._started_wall_s = time.monotonic()
 
     def read_into(self, out_v: np.ndarray) -> int:
         if not self._running:
@@ -62,6 +72,11 @@ class SimulatedAnalogInput:
         self.world.advance(out_v, self._signals)
         self.adc.quantise(out_v)
         self._samples_acquired += n
+        if self.pace > 0:
+            due_s = self._samples_acquired / self.world.sample_rate_hz / self.pace
+            wait_s = due_s - (time.monotonic() - self._started_wall_s)
+            if wait_s > 0:
+                time.sleep(wait_s)
         return n
 
     def stop(self) -> None:

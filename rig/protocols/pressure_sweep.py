@@ -22,6 +22,8 @@ from rig.step_metrics import NOT_A_STEP, step_response
 
 NAME = "pressure-sweep"
 SENSOR_RATED_MAX_KPA = 50.0  # MPXV5050GP pressure range
+OVERPRESSURE_HEADROOM = 0.10
+"""Setpoints stay this fraction below the trip, so overshoot and noise cannot trip it."""
 
 PARAMETERS = (
     QuantityParameter("start", "kPa", "0kPa", "first setpoint", 0.0, SENSOR_RATED_MAX_KPA),
@@ -64,10 +66,12 @@ def plan(values: dict[str, float], sweep_config: dict, max_pressure_kpa: float) 
         raise UsageError("--step must be above 0 kPa")
     if stop < start:
         raise UsageError(f"--stop {stop:g} kPa is below --start {start:g} kPa")
-    if stop >= max_pressure_kpa:
+    highest_kpa = max_pressure_kpa * (1.0 - OVERPRESSURE_HEADROOM)
+    if stop > highest_kpa:
         raise UsageError(
             f"--stop {stop:g} kPa is not below the overpressure limit "
-            f"{max_pressure_kpa:g} kPa ([safety] max_pressure)"
+            f"{max_pressure_kpa:g} kPa ([safety] max_pressure) with "
+            f"{OVERPRESSURE_HEADROOM:.0%} headroom: at most {highest_kpa:g} kPa"
         )
     count = math.floor((stop - start) / step + 1e-9) + 1
     if count > 10_000:
