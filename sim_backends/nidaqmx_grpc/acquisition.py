@@ -1,0 +1,197 @@
+"""One running analog-input task: its sample clock, its input buffer, and overflow.
+
+Two pacing modes (docs/nidaqmx-sim.md):
+- "fast": the sample clock runs exactly as far as the reader asks. A read of n samples
+  moves the world on by n samples and returns at once, so a simulated run goes as fast as
+  the client can read; nothing is ever waiting in the buffer, and a read never times out.
+- "realtime": the sample clock is the wall clock since StartTask. Samples accumulate in a
+  buffer of the configured size; a read waits for them (up to its timeout: -200284) and a
+  reader that falls behind by more than the buffer gets -200279, as on the real device.
+
+A scripted world overflow (`world.overflow_due`) latches -200279 in either mode: the read
+that would have crossed it fails, and so does every read after it until the task stops.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterator, Sequence
+
+import numpy as np
+from nidaqmx.error_codes import DAQmxErrors
+
+from sim_backends.adc import Adc
+from sim_backends.nidaqmx_grpc.errors import DaqmxStatus
+
+AdvanceFn = Callable[[np.ndarray, Sequence[str]], None]
+"""Moves the world on by out.shape[1] world samples, filling one row per signal."""
+
+
+def world_pieces(n: int, largest: int = 4096) -> Iterator[int]:
+    """Split n into pieces from a small fixed set of sizes.
+
+    The world caches scratch arrays per block size; realtime reads come in every size, so
+    feeding them straight through would grow that cache without bound.
+    """
+    while n >= largest:
+        yield largest
+        n -= largest
+    bit = largest >> 1
+    while n:
+        if n & bit:
+            yield bit
+            n -= bit
+        bit >>= 1
+
+
+def default_buffer_samples(rate_hz: float) -> int:
+    """DAQmx's default continuous input buffer per channel for a sample rate."""
+    if rate_hz <= 100:
+        return 1_000
+    if rate_hz <= 10_000:
+        return 10_000
+    if rate_hz <= 1_000_000:
+        return 100_000
+    return 1_000_000
+
+
+class AiAcquisition:
+    def __init__(
+        self,
+        advance: AdvanceFn,
+        overflow_due: Callable[[int], bool],
+        signals: Sequence[str],
+        half_ranges_v: list[float],
+        rate_hz: float,
+        decimation: int,
+        buffer_samples: int,
+        finite_samples: int | None,
+        realtime: bool,
+    ) -> None:
+        self._advance = advance
+        self._overflow_due = overflow_due
+        self._signals = tuple(signals)
+        self._adc = Adc(half_ranges_v)
+        self.rate_hz = rate_hz
+        self._decimation = decimation
+        self.n_channels = len(self._signals)
+        self.capacity = buffer_samples
+        self.finite_samples = finite_samples
+        self.realtime = realtime
+        self.acquired = 0  # per channel, since start
+        self.read_position = 0  # per channel, since start
+        self.error: DaqmxStatus | None = None
+        self._started_at = time.monotonic()
+        self._ring = np.empty((self.n_channels, buffer_samples)) if realtime else None
+
+    # -- the sample clock ---------------------------------------------------------------
+    def _due(self) -> int:
+        """Samples per channel the hardware has acquired by now (realtime mode)."""
+        due = int((time.monotonic() - self._started_at) * self.rate_hz)
+        if self.finite_samples is not None:
+            due = min(due, self.finite_samples)
+        return due
+
+    def seconds_until(self, samples: int) -> float:
+        return max(0.0, self._started_at + samples / self.rate_hz - time.monotonic())
+
+    @property
+    def done(self) -> bool:
+        return self.finite_samples is not None and self.acquired >= self.finite_samples
+
+    def sync(self) -> int:
+        """Realtime: bring the buffer up to now; return samples available to read."""
+        if self.realtime and self.error is None:
+            due = self._due()
+            if due - self.read_position > self.capacity:
+                self.error = DaqmxStatus(
+                    DAQmxErrors.SAMPLES_NO_LONGER_AVAILABLE,
+                    f"{due - self.read_position} samples per channel were waiting in a "
+                    f"{self.capacity}-sample buffer.",
+                    samps_per_chan_read=0,
+                )
+            else:
+                self._fill_ring(due - self.acquired)
+        return self.acquired - self.read_position
+
+    # -- acquiring ----------------------------------------------------------------------
+    def _acquire_into(self, out: np.ndarray) -> bool:
+        """Acquire out.shape[1] samples from the world into `out`; False on overflow."""
+        world_samples = out.shape[1] * self._decimation
+        if self._overflow_due(world_samples):
+            self.error = DaqmxStatus(
+                DAQmxErrors.SAMPLES_NO_LONGER_AVAILABLE,
+                "The simulated world scripted a DAQ buffer overflow here.",
+                samps_per_chan_read=0,
+            )
+            return False
+        if self._decimation == 1:
+            self._advance(out, self._signals)
+        else:
+            fine = np.empty((self.n_channels, world_samples))
+            self._advance(fine, self._signals)
+            out[:] = fine[:, :: self._decimation]  # an ADC samples, it does not average
+        self._adc.quantise(out)
+        self.acquired += out.shape[1]
+        return True
+
+    def _fill_ring(self, count: int) -> None:
+        assert self._ring is not None
+        for piece in world_pieces(count):
+            start = self.acquired % self.capacity
+            first = min(piece, self.capacity - start)
+            if not self._acquire_into(self._ring[:, start : start + first]):
+                return
+            if first < piece and not self._acquire_into(self._ring[:, : piece - first]):
+                return
+
+    # -- reading ------------------------------------------------------------------------
+    def take(self, n: int) -> np.ndarray:
+        """The next n samples of every channel, (n_channels, n), consumed from the buffer.
+
+        Fast mode acquires them now; realtime mode expects `sync` to have made them
+        available (the caller waited for that).
+        """
+        if self.error is not None:
+            raise self.error
+        if self.finite_samples is not None and self.read_position + n > self.finite_samples:
+            raise DaqmxStatus(
+                DAQmxErrors.SAMPLES_NOT_YET_AVAILABLE,
+                f"A finite acquisition of {self.finite_samples} samples per channel has "
+                f"{self.finite_samples - self.read_position} left; {n} were requested.",
+                samps_per_chan_read=0,
+            )
+        if not self.realtime:
+            out = np.empty((self.n_channels, n))
+            if not self._acquire_into(out):
+                raise self.error  # type: ignore[misc]
+            self.read_position += n
+            return out
+        assert self._ring is not None
+        start = self.read_position % self.capacity
+        first = min(n, self.capacity - start)
+        out = np.empty((self.n_channels, n))
+        out[:, :first] = self._ring[:, start : start + first]
+        out[:, first:] = self._ring[:, : n - first]
+        self.read_position += n
+        return out
+
+    def samples_wanted(self, requested: int) -> int:
+        """Resolve READ_ALL_AVAILABLE (-1) to a count: what is in the buffer now."""
+        if requested >= 0:
+            return requested
+        return self.sync()
+
+    def wait_seconds(self, n: int) -> float:
+        """How long a realtime read of n samples still has to wait."""
+        return self.seconds_until(self.read_position + n) if self.realtime else 0.0
+
+
+def decimation_for(world_rate_hz: float, rate_hz: float) -> int | None:
+    """The integer k with rate = world rate / k, or None if the rate is not one of those."""
+    k = world_rate_hz / rate_hz
+    nearest = round(k)
+    if nearest >= 1 and math.isclose(k, nearest, rel_tol=1e-9):
+        return int(nearest)
+    return None

@@ -1,0 +1,104 @@
+"""Serving the simulated USB-6361 over gRPC on loopback, in this process.
+
+`running_simulated_daq()` is what tests, the benchmark and the rig's `--backend nidaqmx-sim`
+use: start the server on a SimWorld, hand out its address ("127.0.0.1:port") for the
+drivers' `grpc_address`, and stop it afterwards. `rig sim-daq` runs the same server until
+Ctrl-C for programs outside this project.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
+
+import grpc
+from nidaqmx._stubs import nidaqmx_pb2_grpc as pb_grpc
+
+from sim_backends.nidaqmx_grpc.calllog import CallLog, CallLogInterceptor
+from sim_backends.nidaqmx_grpc.service import SimulatedDaqService
+from sim_backends.nidaqmx_grpc.simulated_daq import SimulatedDaq
+from sim_backends.nidaqmx_grpc.wiring import DEFAULT_WIRING, Wiring
+from sim_backends.world import SimWorld
+
+DEFAULT_PORT = 31763  # the NI gRPC Device Server's usual port
+# Each blocking realtime read holds a worker; 16 is the real server's pool size too.
+_WORKERS = 16
+_MESSAGE_LIMIT = 256 * 1024 * 1024  # large reads; gRPC's 4 MiB default is ~500 k doubles
+
+
+class SimulatedDaqServer:
+    def __init__(
+        self,
+        world: SimWorld | None = None,
+        *,
+        host: str = "127.0.0.1",
+        port: int = 0,
+        pace: str = "fast",
+        seed: int = 0,
+        wiring: Wiring = DEFAULT_WIRING,
+    ) -> None:
+        self.world = world if world is not None else SimWorld(seed=seed)
+        self.daq = SimulatedDaq(self.world, pace=pace, wiring=wiring)
+        self.call_log = CallLog()
+        self._server = grpc.server(
+            ThreadPoolExecutor(max_workers=_WORKERS, thread_name_prefix="sim-usb6361"),
+            interceptors=[CallLogInterceptor(self.call_log)],
+            options=[
+                ("grpc.max_send_message_length", _MESSAGE_LIMIT),
+                ("grpc.max_receive_message_length", _MESSAGE_LIMIT),
+                ("grpc.so_reuseport", 0),  # a busy port must fail, not be shared silently
+            ],
+        )
+        pb_grpc.add_NiDAQmxServicer_to_server(SimulatedDaqService(self.daq), self._server)
+        try:
+            bound = self._server.add_insecure_port(f"{host}:{port}")
+        except RuntimeError:
+            bound = 0
+        if bound == 0:
+            raise OSError(f"simulated USB-6361: cannot listen on {host}:{port} (port in use?)")
+        self.host = host
+        self.port = bound
+        self._started = False
+
+    @property
+    def address(self) -> str:
+        """What the drivers' `grpc_address` and `grpc.insecure_channel` take."""
+        return f"{self.host}:{self.port}"
+
+    def start(self) -> SimulatedDaqServer:
+        self._server.start()
+        self._started = True
+        return self
+
+    def stop(self, grace_s: float | None = 0.5) -> None:
+        if self._started:
+            self._server.stop(grace_s).wait()
+            self._started = False
+
+    def wait(self) -> None:
+        self._server.wait_for_termination()
+
+    def __enter__(self) -> SimulatedDaqServer:
+        return self.start()
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.stop()
+
+
+@contextmanager
+def running_simulated_daq(
+    world: SimWorld | None = None,
+    *,
+    port: int = 0,
+    pace: str = "fast",
+    seed: int = 0,
+    wiring: Wiring = DEFAULT_WIRING,
+) -> Iterator[SimulatedDaqServer]:
+    """A simulated USB-6361 served on 127.0.0.1 (port 0: any free one) for the block."""
+    server = SimulatedDaqServer(world, port=port, pace=pace, seed=seed, wiring=wiring)
+    server.start()
+    try:
+        yield server
+    finally:
+        server.stop()

@@ -1,0 +1,253 @@
+# ruff: noqa: N802 - the method names are the service's RPC names, fixed by the proto
+"""The NiDAQmx gRPC service of the simulated USB-6361: requests in, `SimulatedDaq` calls,
+responses out.
+
+Only the RPCs the nidaqmx 1.7.0 client issues for what the simulation models are written
+here (reference/nidaqmx.md, "RPCs the real client called"); every other RPC of the 451 is
+left to the generated base class, which answers UNIMPLEMENTED, and the call log records it.
+Handlers raise `DaqmxStatus`; the interceptor (calllog.py) turns that into the real
+server's error shape. Enum fields come as `x` / `x_raw` oneofs; the client sends `_raw`,
+and the proto enum values equal the DAQmx constants, so either is read the same way.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from typing import Any
+
+import numpy as np
+from nidaqmx._stubs import nidaqmx_pb2 as pb
+from nidaqmx._stubs import nidaqmx_pb2_grpc as pb_grpc
+from nidaqmx.constants import FillMode, TaskMode
+from nidaqmx.error_codes import DAQmxErrors
+from session_pb2 import Session
+
+from sim_backends.nidaqmx_grpc import attributes
+from sim_backends.nidaqmx_grpc.errors import DaqmxStatus, error_string, not_modelled
+from sim_backends.nidaqmx_grpc.simulated_daq import SimulatedDaq
+
+_SCOPES = "SystemInfo|Device|Task|Chan|Read|Write|Buffer|Timing|Trig|Watchdog|ExportedSignal"
+_ATTRIBUTE_RPC = re.compile(rf"^(Get|Set|Reset)({_SCOPES})Attribute(\w*)$")
+
+
+def _enum(request: Any, field: str) -> int:
+    which = request.WhichOneof(f"{field}_enum")
+    return int(getattr(request, which)) if which else 0
+
+
+def _has_task(request: Any) -> bool:
+    return "task" in request.DESCRIPTOR.fields_by_name and request.HasField("task")
+
+
+def _task_name(request: Any) -> str:
+    return request.task.name
+
+
+class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
+    def __init__(self, daq: SimulatedDaq) -> None:
+        self.daq = daq
+
+    # -- tasks --------------------------------------------------------------------------
+    def CreateTask(self, request, context):
+        name, new = self.daq.create_task(request.session_name, int(request.initialization_behavior))
+        return pb.CreateTaskResponse(task=Session(name=name), new_session_initialized=new)
+
+    def CreateWatchdogTimerTaskEx(self, request, context):
+        name, new = self.daq.create_watchdog_task(
+            request.device_name,
+            request.session_name,
+            request.timeout,
+            int(request.initialization_behavior),
+        )
+        return pb.CreateWatchdogTimerTaskExResponse(
+            task=Session(name=name), new_session_initialized=new
+        )
+
+    def ClearTask(self, request, context):
+        self.daq.clear_task(_task_name(request))
+        return pb.ClearTaskResponse()
+
+    def StartTask(self, request, context):
+        self.daq.start(_task_name(request))
+        return pb.StartTaskResponse()
+
+    def StopTask(self, request, context):
+        self.daq.stop(_task_name(request))
+        return pb.StopTaskResponse()
+
+    def TaskControl(self, request, context):
+        action = TaskMode(_enum(request, "action"))
+        name = _task_name(request)
+        if action == TaskMode.TASK_START:
+            self.daq.start(name)
+        elif action in (TaskMode.TASK_STOP, TaskMode.TASK_ABORT):
+            self.daq.stop(name)
+        elif action in (TaskMode.TASK_VERIFY, TaskMode.TASK_COMMIT):
+            self.daq.verify(name)
+        else:
+            raise not_modelled(f"task control {action.name}")
+        return pb.TaskControlResponse()
+
+    def IsTaskDone(self, request, context):
+        return pb.IsTaskDoneResponse(is_task_done=self.daq.is_done(_task_name(request)))
+
+    def WaitUntilTaskDone(self, request, context):
+        name = _task_name(request)
+        deadline = time.monotonic() + request.time_to_wait if request.time_to_wait >= 0 else None
+        while not self.daq.is_done(name):
+            if deadline is not None and time.monotonic() >= deadline:
+                raise DaqmxStatus(DAQmxErrors.WAIT_UNTIL_DONE_DOES_NOT_INDICATE_DONE)
+            time.sleep(0.005)
+        return pb.WaitUntilTaskDoneResponse()
+
+    def ResetDevice(self, request, context):
+        self.daq.reset_device(request.device_name)
+        return pb.ResetDeviceResponse()
+
+    # -- channels and timing ------------------------------------------------------------
+    def CreateAIVoltageChan(self, request, context):
+        self.daq.add_ai_voltage_channels(
+            _task_name(request),
+            request.physical_channel,
+            request.name_to_assign_to_channel,
+            _enum(request, "terminal_config"),
+            request.min_val,
+            request.max_val,
+            _enum(request, "units"),
+            request.custom_scale_name,
+        )
+        return pb.CreateAIVoltageChanResponse()
+
+    def CreateAOVoltageChan(self, request, context):
+        self.daq.add_ao_voltage_channels(
+            _task_name(request),
+            request.physical_channel,
+            request.name_to_assign_to_channel,
+            request.min_val,
+            request.max_val,
+            _enum(request, "units"),
+            request.custom_scale_name,
+        )
+        return pb.CreateAOVoltageChanResponse()
+
+    def CreateCOPulseChanFreq(self, request, context):
+        self.daq.add_co_pulse_frequency_channel(
+            _task_name(request),
+            request.counter,
+            request.name_to_assign_to_channel,
+            _enum(request, "units"),
+            _enum(request, "idle_state"),
+            request.initial_delay,
+            request.freq,
+            request.duty_cycle,
+        )
+        return pb.CreateCOPulseChanFreqResponse()
+
+    def CfgSampClkTiming(self, request, context):
+        self.daq.cfg_samp_clk_timing(
+            _task_name(request),
+            request.rate,
+            request.source,
+            _enum(request, "sample_mode"),
+            int(request.samps_per_chan),
+        )
+        return pb.CfgSampClkTimingResponse()
+
+    def CfgImplicitTiming(self, request, context):
+        self.daq.cfg_implicit_timing(
+            _task_name(request), _enum(request, "sample_mode"), int(request.samps_per_chan)
+        )
+        return pb.CfgImplicitTimingResponse()
+
+    def CfgInputBuffer(self, request, context):
+        self.daq.set_input_buffer(_task_name(request), int(request.num_samps_per_chan))
+        return pb.CfgInputBufferResponse()
+
+    # -- reading and writing ------------------------------------------------------------
+    def ReadAnalogF64(self, request, context):
+        data, n = self.daq.read_analog(
+            _task_name(request),
+            int(request.num_samps_per_chan),
+            request.timeout,
+            int(request.array_size_in_samps),
+        )
+        if _enum(request, "fill_mode") == FillMode.GROUP_BY_SCAN_NUMBER.value:
+            data = np.ascontiguousarray(data.T)
+        # tolist() then the repeated field is the fastest way in (nidaqmx.md, throughput)
+        return pb.ReadAnalogF64Response(read_array=data.ravel().tolist(), samps_per_chan_read=n)
+
+    def WriteCtrFreqScalar(self, request, context):
+        self.daq.write_counter(
+            _task_name(request), request.frequency, request.duty_cycle, request.auto_start
+        )
+        return pb.WriteCtrFreqScalarResponse()
+
+    def WriteCtrFreq(self, request, context):
+        frequencies, duties = list(request.frequency), list(request.duty_cycle)
+        if len(frequencies) != 1 or len(duties) != 1:
+            raise not_modelled("buffered counter output (more than one pulse spec per write)")
+        self.daq.write_counter(_task_name(request), frequencies[0], duties[0], request.auto_start)
+        return pb.WriteCtrFreqResponse(num_samps_per_chan_written=1)
+
+    def WriteAnalogF64(self, request, context):
+        if request.num_samps_per_chan != 1:
+            raise not_modelled("buffered analog output (more than one sample per write)")
+        written = self.daq.write_analog_output(
+            _task_name(request), list(request.write_array), request.auto_start
+        )
+        return pb.WriteAnalogF64Response(samps_per_chan_written=written)
+
+    def WriteAnalogScalarF64(self, request, context):
+        self.daq.write_analog_output(_task_name(request), [request.value], request.auto_start)
+        return pb.WriteAnalogScalarF64Response()
+
+    # -- watchdog -----------------------------------------------------------------------
+    def CfgWatchdogCOExpirStates(self, request, context):
+        self.daq.configure_watchdog_co(
+            _task_name(request), request.channel_names, list(request.expir_state_array)
+        )
+        return pb.CfgWatchdogCOExpirStatesResponse()
+
+    def ControlWatchdogTask(self, request, context):
+        self.daq.control_watchdog(_task_name(request), _enum(request, "action"))
+        return pb.ControlWatchdogTaskResponse()
+
+    # -- errors -------------------------------------------------------------------------
+    def GetErrorString(self, request, context):
+        return pb.GetErrorStringResponse(error_string=error_string(int(request.error_code)))
+
+
+def _attribute_handler(method: str, verb: str, scope: str, value_type: str):
+    response_type = getattr(pb, f"{method}Response")
+    # Int32 values are enums in the proto: the client reads `value_raw`, not `value`
+    value_field = "value_raw" if "value_raw" in response_type.DESCRIPTOR.fields_by_name else "value"
+
+    def handler(self: SimulatedDaqService, request, context):
+        target = attributes.Target(
+            self.daq,
+            task=self.daq.task(request.task.name) if _has_task(request) else None,
+            channel=getattr(request, "channel", "") or getattr(request, "lines", ""),
+            device_name=getattr(request, "device_name", ""),
+        )
+        attribute = _enum(request, "attribute")
+        if verb == "Get":
+            value = attributes.get(scope, value_type, attribute, target)
+            return response_type(**{value_field: value})
+        if verb == "Set":
+            fields = request.DESCRIPTOR.fields_by_name
+            value = _enum(request, "value") if "value_raw" in fields else request.value
+            attributes.set_(scope, value_type, attribute, target, value)
+            return response_type()
+        raise not_modelled(f"resetting {scope} attribute 0x{attribute:X}")
+
+    handler.__name__ = method
+    return handler
+
+
+# Every attribute RPC of a scope the device has: known ids answer, others are refused as not
+# modelled (-200197) rather than UNIMPLEMENTED, so the client gets a DaqError naming the id.
+for _method in dir(pb_grpc.NiDAQmxServicer):
+    _match = _ATTRIBUTE_RPC.match(_method)
+    if _match:
+        setattr(SimulatedDaqService, _method, _attribute_handler(_method, *_match.groups()))

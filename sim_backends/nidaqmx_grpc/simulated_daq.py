@@ -1,0 +1,701 @@
+"""The simulated USB-6361 itself: tasks, validation, the world wired to its terminals.
+
+Everything a real device checks is checked here and refused with the real DAQmx code
+(unknown channel -200170, other device -200220, rate -200332, duty or range -200077, a
+resource two tasks want -50103). What the simulation does not model is refused with
+`not_modelled` instead of being guessed. No gRPC here: the servicer (service.py) calls
+these methods under no lock of its own; this class serialises access to the one world.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import threading
+import time
+from collections.abc import Sequence
+
+import numpy as np
+from nidaqmx.constants import (
+    AcquisitionType,
+    FrequencyUnits,
+    Level,
+    TerminalConfiguration,
+    VoltageUnits,
+    WatchdogCOExpirState,
+    WDTTaskAction,
+)
+from nidaqmx.error_codes import DAQmxErrors
+
+from drivers import usb6361_spec as spec
+from sim_backends.nidaqmx_grpc.acquisition import (
+    AiAcquisition,
+    decimation_for,
+    default_buffer_samples,
+    world_pieces,
+)
+from sim_backends.nidaqmx_grpc.device import SimulatedUsb6361
+from sim_backends.nidaqmx_grpc.errors import DaqmxStatus, not_modelled
+from sim_backends.nidaqmx_grpc.tasks import (
+    AiChannel,
+    AoChannel,
+    CoChannel,
+    SimTask,
+    Timing,
+    virtual_names,
+)
+from sim_backends.nidaqmx_grpc.wiring import DEFAULT_WIRING, Wiring
+from sim_backends.world import SimWorld
+
+PACES = ("fast", "realtime")
+MAX_COUNTER_FREQUENCY_HZ = spec.TIMEBASE_HZ / 4  # a pulse needs >= 2 ticks high and low
+_POLL_S = 0.02  # longest single sleep of a waiting realtime read: stays responsive to stop
+
+
+def _invalid(detail: str) -> DaqmxStatus:
+    return DaqmxStatus(DAQmxErrors.INVALID_ATTRIBUTE_VALUE, detail)
+
+
+def _enum(enum_type, value: int, what: str):
+    try:
+        return enum_type(value)
+    except ValueError:
+        raise _invalid(f"{value} is not a valid {what}.") from None
+
+
+class SimulatedDaq:
+    def __init__(
+        self,
+        world: SimWorld,
+        *,
+        pace: str = "fast",
+        wiring: Wiring = DEFAULT_WIRING,
+        device: SimulatedUsb6361 | None = None,
+    ) -> None:
+        if pace not in PACES:
+            raise ValueError(f"pace must be one of {PACES}, got {pace!r}")
+        self.world = world
+        self.pace = pace
+        self.wiring = wiring
+        self.device = device or SimulatedUsb6361()
+        self.lock = threading.RLock()
+        self.tasks: dict[str, SimTask] = {}
+        self._unnamed = itertools.count()
+        self._reserved: dict[str, str] = {}  # resource -> task name
+        self.ao_voltages: dict[str, float] = {}
+        self.duty_history: list[tuple[float, float]] = []  # (world time s, duty on the line)
+        self._line_duty: float | None = None
+        self._update_line()
+
+    # -- task lifecycle -----------------------------------------------------------------
+    def create_task(self, session_name: str, initialization_behavior: int) -> tuple[str, bool]:
+        """(task name, whether a new task was created) -- AUTO attaches to an existing name."""
+        with self.lock:
+            if session_name in self.tasks:
+                if initialization_behavior == 1:  # INITIALIZE_SERVER_SESSION
+                    raise DaqmxStatus(
+                        DAQmxErrors.DUPLICATE_TASK, f"A task named {session_name!r} exists."
+                    )
+                return session_name, False
+            if initialization_behavior == 2:  # ATTACH_TO_SERVER_SESSION
+                raise DaqmxStatus(DAQmxErrors.INVALID_TASK, f"No task named {session_name!r}.")
+            name = session_name or f"_unnamedTask<{next(self._unnamed)}>"
+            self.tasks[name] = SimTask(name)
+            return name, True
+
+    def create_watchdog_task(
+        self, device_name: str, session_name: str, timeout_s: float, behavior: int
+    ) -> tuple[str, bool]:
+        with self.lock:
+            if device_name != self.device.name:
+                raise DaqmxStatus(
+                    DAQmxErrors.INVALID_DEVICE_ID, f"Device {device_name!r} is not present."
+                )
+            if not (timeout_s == -1 or timeout_s > 0):
+                raise DaqmxStatus(
+                    DAQmxErrors.WATCHDOG_TIMEOUT_OUT_OF_RANGE_AND_NOT_SPECIAL_VAL,
+                    f"Watchdog timeout {timeout_s} s.",
+                )
+            name, new = self.create_task(session_name, behavior)
+            task = self.tasks[name]
+            if new:
+                task.kind = "watchdog"
+                task.watchdog_timeout_s = timeout_s
+            return name, new
+
+    def task(self, name: str) -> SimTask:
+        task = self.tasks.get(name)
+        if task is None:
+            raise DaqmxStatus(DAQmxErrors.INVALID_TASK, f"Task {name!r} does not exist.")
+        return task
+
+    def clear_task(self, name: str) -> None:
+        with self.lock:
+            task = self.task(name)
+            if task.running:
+                self._stop(task)
+            del self.tasks[name]
+            self._update_line()
+
+    # -- channels -----------------------------------------------------------------------
+    def _claim_kind(self, task: SimTask, kind: str) -> None:
+        if task.running:
+            raise DaqmxStatus(DAQmxErrors.CAN_NOT_PERFORM_OP_WHILE_TASK_RUNNING)
+        if task.kind not in (None, kind):
+            raise DaqmxStatus(
+                DAQmxErrors.MULTI_CHAN_TYPES_IN_TASK,
+                f"Task {task.name!r} holds {task.kind} channels; cannot add {kind}.",
+            )
+        task.kind = kind
+
+    def add_ai_voltage_channels(
+        self,
+        task_name: str,
+        physical: str,
+        name_to_assign: str,
+        terminal_config: int,
+        min_v: float,
+        max_v: float,
+        units: int,
+        custom_scale: str,
+    ) -> None:
+        with self.lock:
+            task = self.task(task_name)
+            channels = self.device.resolve(physical, "ai")
+            terminal = _enum(TerminalConfiguration, terminal_config, "terminal configuration")
+            if units != VoltageUnits.VOLTS.value or custom_scale:
+                raise not_modelled("AI units other than volts (custom scales, TEDS)")
+            if not (min_v < max_v):
+                raise _invalid(f"AI minimum {min_v} V must be below the maximum {max_v} V.")
+            try:
+                half_range = spec.ai_range_for(min_v, max_v)
+            except ValueError as exc:
+                raise _invalid(str(exc)) from None
+            for physical_channel in channels:
+                index = int(physical_channel.rsplit("ai", 1)[1])
+                if (
+                    terminal == TerminalConfiguration.DIFF
+                    and index >= spec.AI_PHYSICAL_CHANNELS // 2
+                ):
+                    # aiN and ai(N+8) form one differential pair; the pair is named by aiN
+                    raise _invalid(f"{physical_channel} is the negative input of a DIFF pair.")
+                if physical_channel not in self.wiring.analog_inputs:
+                    raise not_modelled(
+                        f"{physical_channel} (not wired in the simulated world; wired: "
+                        f"{self.wiring.describe()})"
+                    )
+            self._claim_kind(task, "ai")
+            for virtual, physical_channel in zip(
+                virtual_names(channels, name_to_assign), channels, strict=True
+            ):
+                task.channels.append(
+                    AiChannel(
+                        virtual,
+                        physical_channel,
+                        min_v,
+                        max_v,
+                        terminal.value,
+                        half_range,
+                        self.wiring.analog_inputs[physical_channel],
+                    )
+                )
+
+    def add_ao_voltage_channels(
+        self,
+        task_name: str,
+        physical: str,
+        name_to_assign: str,
+        min_v: float,
+        max_v: float,
+        units: int,
+        custom_scale: str,
+    ) -> None:
+        with self.lock:
+            task = self.task(task_name)
+            channels = self.device.resolve(physical, "ao")
+            if units != VoltageUnits.VOLTS.value or custom_scale:
+                raise not_modelled("AO units other than volts")
+            limit = spec.AO_RANGE_V
+            if not (-limit <= min_v < max_v <= limit):
+                raise _invalid(f"AO range {min_v}..{max_v} V is outside ±{limit:g} V.")
+            self._claim_kind(task, "ao")
+            for virtual, physical_channel in zip(
+                virtual_names(channels, name_to_assign), channels, strict=True
+            ):
+                task.channels.append(AoChannel(virtual, physical_channel, min_v, max_v))
+
+    def add_co_pulse_frequency_channel(
+        self,
+        task_name: str,
+        counter: str,
+        name_to_assign: str,
+        units: int,
+        idle_state: int,
+        initial_delay_s: float,
+        frequency_hz: float,
+        duty_cycle: float,
+    ) -> None:
+        with self.lock:
+            task = self.task(task_name)
+            counters = self.device.resolve(counter, "ctr")
+            if units != FrequencyUnits.HZ.value:
+                raise not_modelled("counter frequency units other than Hz")
+            idle = _enum(Level, idle_state, "idle state")
+            if idle not in (Level.LOW, Level.HIGH):
+                raise _invalid(f"Counter idle state must be LOW or HIGH, not {idle.name}.")
+            self._check_pulse(frequency_hz, duty_cycle, writing=False)
+            if initial_delay_s < 0:
+                raise _invalid(f"Initial delay {initial_delay_s} s is negative.")
+            self._claim_kind(task, "co")
+            for virtual, physical_counter in zip(
+                virtual_names(counters, name_to_assign), counters, strict=True
+            ):
+                task.channels.append(
+                    CoChannel(
+                        virtual,
+                        physical_counter,
+                        frequency_hz,
+                        duty_cycle,
+                        idle,
+                        initial_delay_s,
+                        self.device.counter_output_terminal(physical_counter),
+                    )
+                )
+
+    @staticmethod
+    def _check_pulse(frequency_hz: float, duty_cycle: float, *, writing: bool) -> None:
+        # DAQmx needs the duty strictly inside (0, 1). A write call reports its own codes
+        # (-200684 / -200685); creating the channel or setting the property gives -200077.
+        if not (0.0 < duty_cycle < 1.0) or math.isnan(duty_cycle):
+            detail = f"Duty cycle {duty_cycle} is not strictly between 0 and 1."
+            if writing:
+                raise DaqmxStatus(DAQmxErrors.CO_WRITE_DUTY_CYCLE_OUT_OF_RANGE, detail)
+            raise _invalid(detail)
+        if not (0.0 < frequency_hz <= MAX_COUNTER_FREQUENCY_HZ):
+            detail = f"Frequency {frequency_hz} Hz is outside 0..{MAX_COUNTER_FREQUENCY_HZ:g} Hz."
+            if writing:
+                raise DaqmxStatus(DAQmxErrors.CO_WRITE_FREQ_OUT_OF_RANGE, detail)
+            raise _invalid(detail)
+
+    # -- timing -------------------------------------------------------------------------
+    def cfg_samp_clk_timing(
+        self, task_name: str, rate_hz: float, source: str, sample_mode: int, samps_per_chan: int
+    ) -> None:
+        with self.lock:
+            task = self.task(task_name)
+            mode = _enum(AcquisitionType, sample_mode, "sample mode")
+            if task.kind != "ai":
+                raise not_modelled(f"a sample clock on a {task.kind or 'empty'} task")
+            if source:
+                raise not_modelled(f"an external sample clock source ({source!r})")
+            if mode == AcquisitionType.HW_TIMED_SINGLE_POINT:
+                raise not_modelled("hardware-timed single-point acquisition")
+            if not rate_hz > 0:
+                raise _invalid(f"Sample rate {rate_hz} S/s must be positive.")
+            task.timing = Timing(rate_hz, mode, samps_per_chan)
+            self._check_ai_rate(task)
+
+    def _check_ai_rate(self, task: SimTask) -> None:
+        if task.timing is None or task.timing.rate_hz is None or not task.channels:
+            return
+        rate, n = task.timing.rate_hz, len(task.channels)
+        limit = spec.AI_MAX_SINGLE_CHANNEL_RATE_HZ if n == 1 else spec.AI_MAX_AGGREGATE_RATE_HZ / n
+        if rate > limit:
+            raise DaqmxStatus(
+                DAQmxErrors.SAMP_RATE_TOO_HIGH,
+                f"{rate:g} S/s on {n} channel(s); the USB-6361 allows at most {limit:g} S/s "
+                f"per channel ({spec.AI_MAX_AGGREGATE_RATE_HZ:g} S/s aggregate).",
+            )
+        if decimation_for(self.world.sample_rate_hz, rate) is None:
+            raise not_modelled(
+                f"a sample rate of {rate:g} S/s: the simulated world runs at "
+                f"{self.world.sample_rate_hz:g} S/s, so rates must divide it exactly"
+            )
+
+    def cfg_implicit_timing(self, task_name: str, sample_mode: int, samps_per_chan: int) -> None:
+        with self.lock:
+            task = self.task(task_name)
+            mode = _enum(AcquisitionType, sample_mode, "sample mode")
+            if task.kind != "co":
+                raise not_modelled(f"implicit timing on a {task.kind or 'empty'} task")
+            if mode != AcquisitionType.CONTINUOUS:
+                raise not_modelled("finite pulse trains (only continuous PWM is modelled)")
+            task.timing = Timing(None, mode, samps_per_chan)
+
+    def set_input_buffer(self, task_name: str, samples: int) -> None:
+        with self.lock:
+            task = self.task(task_name)
+            if task.kind != "ai":
+                raise not_modelled("buffers on tasks other than analog input")
+            task.input_buffer_samples = int(samples)
+
+    # -- start / stop -------------------------------------------------------------------
+    def _resources(self, task: SimTask) -> list[str]:
+        if task.kind == "ai":
+            return [f"{self.device.name}/ai (the AI timing engine)"]
+        if task.kind == "co":
+            return [c.counter for c in task.channels]
+        if task.kind == "ao":
+            return [c.physical_channel for c in task.channels]
+        return [f"{self.device.name} watchdog timer"]
+
+    def start(self, task_name: str) -> None:
+        with self.lock:
+            task = self.task(task_name)
+            if task.running:
+                return  # DAQmx: starting a running task is not an error
+            self._start(task)
+
+    def verify(self, task_name: str) -> None:
+        """TaskControl VERIFY / COMMIT: the checks StartTask makes, without starting."""
+        with self.lock:
+            self._check_startable(self.task(task_name))
+
+    def reset_device(self, device_name: str) -> None:
+        """ResetDevice: every task on the device is aborted (they stay valid but stopped)."""
+        with self.lock:
+            if device_name != self.device.name:
+                raise DaqmxStatus(
+                    DAQmxErrors.INVALID_DEVICE_ID, f"Device {device_name!r} is not present."
+                )
+            for task in self.tasks.values():
+                if task.running:
+                    self._stop(task)
+                task.watchdog_expired = False
+            self._update_line()
+
+    def _check_startable(self, task: SimTask) -> None:
+        if task.kind != "watchdog" and not task.channels:
+            raise DaqmxStatus(DAQmxErrors.CAN_NOT_PERFORM_OP_WHEN_NO_CHANS_IN_TASK)
+        if task.kind == "ai":
+            if task.timing is None:
+                raise not_modelled("software-timed (on-demand) analog input")
+            self._check_ai_rate(task)
+        if task.kind == "co" and task.timing is None:
+            raise not_modelled("a single pulse (no cfg_implicit_timing)")
+        if task.kind == "ao" and task.timing is not None:
+            raise not_modelled("buffered (sample-clocked) analog output")
+
+    def _start(self, task: SimTask) -> None:
+        self._check_startable(task)
+        for resource in self._resources(task):
+            holder = self._reserved.get(resource)
+            if holder is not None and holder != task.name:
+                raise DaqmxStatus(
+                    DAQmxErrors.PAL_RESOURCE_RESERVED,
+                    f"{resource} is in use by task {holder!r}.",
+                )
+        for resource in self._resources(task):
+            self._reserved[resource] = task.name
+        if task.kind == "ai":
+            task.acquisition = self._new_acquisition(task)
+        if task.kind == "watchdog":
+            task.watchdog_expired = False
+            self._reset_watchdog(task)
+        self._sync_running_ai()
+        task.running = True
+        self._update_line()
+
+    def _new_acquisition(self, task: SimTask) -> AiAcquisition:
+        timing = task.timing
+        assert timing is not None and timing.rate_hz is not None
+        finite = timing.samps_per_chan if timing.sample_mode == AcquisitionType.FINITE else None
+        if task.input_buffer_samples is not None:
+            buffer = task.input_buffer_samples
+        elif finite is not None:
+            buffer = finite
+        else:
+            buffer = max(timing.samps_per_chan, default_buffer_samples(timing.rate_hz))
+        decimation = decimation_for(self.world.sample_rate_hz, timing.rate_hz)
+        assert decimation is not None  # _check_ai_rate refused the others
+        return AiAcquisition(
+            self._advance_world,
+            self.world.overflow_due,
+            [c.signal for c in task.channels],
+            [c.half_range_v for c in task.channels],
+            timing.rate_hz,
+            decimation,
+            buffer,
+            finite,
+            realtime=self.pace == "realtime",
+        )
+
+    def stop(self, task_name: str) -> None:
+        with self.lock:
+            task = self.task(task_name)
+            if task.running:
+                self._stop(task)
+
+    def _stop(self, task: SimTask) -> None:
+        self._sync_running_ai()
+        task.running = False
+        task.acquisition = None
+        task.watchdog_deadline_sample = None
+        for resource in self._resources(task):
+            if self._reserved.get(resource) == task.name:
+                del self._reserved[resource]
+        self._update_line()
+
+    def is_done(self, task_name: str) -> bool:
+        with self.lock:
+            task = self.task(task_name)
+            if task.kind == "ai" and task.acquisition is not None:
+                task.acquisition.sync()
+                return task.acquisition.done
+            return not task.running
+
+    # -- the world ----------------------------------------------------------------------
+    def _running_ai(self) -> AiAcquisition | None:
+        for task in self.tasks.values():
+            if task.running and task.acquisition is not None:
+                return task.acquisition
+        return None
+
+    def _sync_running_ai(self) -> None:
+        """Realtime: acquire up to now before anything on the line changes, so a duty
+        change lands at the sample it happened at rather than at the next read."""
+        acquisition = self._running_ai()
+        if acquisition is not None and acquisition.realtime:
+            acquisition.sync()
+
+    def _advance_world(self, out: np.ndarray, signals: Sequence[str]) -> None:
+        """World.advance, split where a watchdog expires inside the block."""
+        n = out.shape[1]
+        deadline = self._watchdog_deadline()
+        start = self.world.sample_index
+        if deadline is None or not (start <= deadline < start + n):
+            self.world.advance(out, signals)
+            return
+        done = 0
+        for piece in world_pieces(deadline - start):
+            self.world.advance(out[:, done : done + piece], signals)
+            done += piece
+        self._expire_watchdogs()
+        for piece in world_pieces(n - done):
+            self.world.advance(out[:, done : done + piece], signals)
+            done += piece
+
+    def _compressor_line_duty(self) -> float:
+        """The duty the pump driver sees: what ctr0's output is doing now."""
+        counter = self.wiring.compressor_counter
+        for task in self.tasks.values():
+            if (
+                task.kind == "watchdog"
+                and task.watchdog_expired
+                and counter in task.watchdog_states
+            ):
+                return 1.0 if task.watchdog_states[counter] == Level.HIGH else 0.0
+        configured = [
+            (task, channel)
+            for task in self.tasks.values()
+            if task.kind == "co"
+            for channel in task.channels
+            if channel.counter == counter
+        ]
+        for task, channel in configured:
+            if task.running:
+                return channel.duty_cycle
+        for _task, channel in configured:  # stopped but not cleared: the line idles
+            return 1.0 if channel.idle_state == Level.HIGH else 0.0
+        return 0.0  # an unreserved PFI line floats; the MOSFET's gate resistor pulls it low
+
+    def _update_line(self) -> None:
+        duty = self._compressor_line_duty()
+        if duty != self._line_duty:
+            self._line_duty = duty
+            self.world.set_compressor_duty(duty)
+            self.duty_history.append((self.world.time_s, duty))
+
+    # -- reading ------------------------------------------------------------------------
+    def read_analog(self, task_name: str, requested: int, timeout_s: float, array_size: int):
+        """(data (n_channels, n), n). Realtime reads wait outside the lock."""
+        with self.lock:
+            task = self.task(task_name)
+            if task.kind != "ai":
+                raise DaqmxStatus(DAQmxErrors.INVALID_TASK, f"{task_name!r} has no AI channels.")
+            if not task.running:
+                self._start(task)  # DAQmx starts a task implicitly on read
+            acquisition = task.acquisition
+            assert acquisition is not None
+            if acquisition.error is not None:
+                raise acquisition.error
+            n = acquisition.samples_wanted(requested)
+            if n * acquisition.n_channels > array_size:
+                raise DaqmxStatus(
+                    DAQmxErrors.READ_BUFFER_TOO_SMALL,
+                    f"{n} samples x {acquisition.n_channels} channels do not fit in {array_size}.",
+                    samps_per_chan_read=0,
+                )
+        if acquisition.realtime and n > 0:
+            self._wait_for(task, acquisition, n, timeout_s)
+        with self.lock:
+            if task.acquisition is not acquisition:
+                raise DaqmxStatus(DAQmxErrors.INVALID_TASK, "The task stopped during the read.")
+            return acquisition.take(n), n
+
+    def _wait_for(self, task: SimTask, acquisition: AiAcquisition, n: int, timeout_s: float):
+        deadline = math.inf if timeout_s < 0 else time.monotonic() + timeout_s
+        while True:
+            with self.lock:
+                if task.acquisition is not acquisition:
+                    raise DaqmxStatus(DAQmxErrors.INVALID_TASK, "The task stopped.")
+                available = acquisition.sync()
+                if acquisition.error is not None:
+                    raise acquisition.error
+                if available >= n:
+                    return
+                if acquisition.done:
+                    break
+                wait = acquisition.wait_seconds(n)
+            now = time.monotonic()
+            if now >= deadline:
+                break
+            time.sleep(min(wait, deadline - now, _POLL_S) + 1e-4)
+        raise DaqmxStatus(
+            DAQmxErrors.SAMPLES_NOT_YET_AVAILABLE,
+            f"{n} samples per channel requested, {available} acquired within {timeout_s} s.",
+            samps_per_chan_read=0,
+        )
+
+    def available(self, task_name: str) -> int:
+        with self.lock:
+            task = self.task(task_name)
+            return task.acquisition.sync() if task.acquisition is not None else 0
+
+    # -- writing ------------------------------------------------------------------------
+    def write_counter(
+        self, task_name: str, frequency_hz: float, duty_cycle: float, auto_start: bool
+    ) -> None:
+        with self.lock:
+            task = self.task(task_name)
+            if task.kind != "co":
+                raise DaqmxStatus(DAQmxErrors.INVALID_TASK, f"{task_name!r} has no CO channels.")
+            self._refuse_if_watchdog_expired(task)
+            self._check_pulse(frequency_hz, duty_cycle, writing=True)
+            self._set_pulse(task, frequency_hz, duty_cycle)
+            if auto_start and not task.running:
+                self._start(task)
+
+    def set_pulse_attribute(
+        self, task_name: str, channel: str, frequency_hz: float | None, duty: float | None
+    ) -> None:
+        with self.lock:
+            task = self.task(task_name)
+            for co in self._co_channels(task, channel):
+                self._refuse_if_watchdog_expired(task)
+                new_freq = co.frequency_hz if frequency_hz is None else frequency_hz
+                new_duty = co.duty_cycle if duty is None else duty
+                self._check_pulse(new_freq, new_duty, writing=False)
+                co.frequency_hz, co.duty_cycle = new_freq, new_duty
+            self._sync_running_ai()
+            self._update_line()
+
+    def _co_channels(self, task: SimTask, channel: str) -> list[CoChannel]:
+        from nidaqmx.utils import unflatten_channel_string
+
+        found = task.find_channels(unflatten_channel_string(channel))
+        if task.kind != "co" or not found:
+            raise DaqmxStatus(
+                DAQmxErrors.PHYSICAL_CHAN_DOES_NOT_EXIST,
+                f"{channel!r} is not a counter output channel of {task.name!r}.",
+            )
+        return found
+
+    def _set_pulse(self, task: SimTask, frequency_hz: float, duty_cycle: float) -> None:
+        self._sync_running_ai()
+        for channel in task.channels:
+            channel.frequency_hz, channel.duty_cycle = frequency_hz, duty_cycle
+        self._update_line()
+
+    def _refuse_if_watchdog_expired(self, task: SimTask) -> None:
+        for other in self.tasks.values():
+            if other.kind == "watchdog" and other.watchdog_expired:
+                if any(c.counter in other.watchdog_states for c in task.channels):
+                    raise DaqmxStatus(DAQmxErrors.WRITE_FAILED_BECAUSE_WATCHDOG_EXPIRED)
+
+    def write_analog_output(self, task_name: str, values: list[float], auto_start: bool) -> int:
+        with self.lock:
+            task = self.task(task_name)
+            if task.kind != "ao":
+                raise DaqmxStatus(DAQmxErrors.INVALID_TASK, f"{task_name!r} has no AO channels.")
+            if len(values) != len(task.channels):
+                raise not_modelled("writing more than one sample per AO channel (buffered AO)")
+            for channel, value in zip(task.channels, values, strict=True):
+                if not (channel.min_v <= value <= channel.max_v):
+                    raise DaqmxStatus(
+                        DAQmxErrors.INVALID_AO_DATA_WRITE,
+                        f"{value} V on {channel.physical_channel}, range "
+                        f"{channel.min_v}..{channel.max_v} V.",
+                        samps_per_chan_written=0,
+                    )
+            if not task.running and not auto_start:
+                raise not_modelled("AO values written before start without auto_start")
+            if not task.running:
+                self._start(task)
+            for channel, value in zip(task.channels, values, strict=True):
+                self.ao_voltages[channel.physical_channel] = float(value)
+            return 1
+
+    # -- watchdog -----------------------------------------------------------------------
+    def configure_watchdog_co(self, task_name: str, channels: str, states: list[int]) -> None:
+        with self.lock:
+            task = self.task(task_name)
+            if task.kind != "watchdog":
+                raise DaqmxStatus(DAQmxErrors.ACTION_NOT_SUPPORTED_TASK_NOT_WATCHDOG)
+            counters = self.device.resolve(channels, "ctr")
+            if len(states) != len(counters):
+                raise _invalid(f"{len(counters)} counters but {len(states)} states.")
+            for counter, raw in zip(counters, states, strict=True):
+                state = _enum(WatchdogCOExpirState, raw, "counter expiration state")
+                if state == WatchdogCOExpirState.NO_CHANGE:
+                    raise not_modelled("the NO_CHANGE counter expiration state")
+                task.watchdog_states[counter] = Level(state.value)
+
+    def control_watchdog(self, task_name: str, action: int) -> None:
+        with self.lock:
+            task = self.task(task_name)
+            if task.kind != "watchdog":
+                raise DaqmxStatus(DAQmxErrors.ACTION_NOT_SUPPORTED_TASK_NOT_WATCHDOG)
+            what = _enum(WDTTaskAction, action, "watchdog action")
+            self._sync_running_ai()
+            if what == WDTTaskAction.RESET_TIMER:
+                if task.watchdog_expired:
+                    raise DaqmxStatus(DAQmxErrors.CANT_RESET_EXPIRED_WATCHDOG)
+                self._reset_watchdog(task)
+            else:
+                task.watchdog_expired = False
+                self._reset_watchdog(task)
+                self._update_line()
+
+    def watchdog_expired(self, task_name: str) -> bool:
+        with self.lock:
+            self._sync_running_ai()
+            return self.task(task_name).watchdog_expired
+
+    def _reset_watchdog(self, task: SimTask) -> None:
+        # The simulated watchdog counts the sample clock (the world's time), not wall time:
+        # in fast mode that is the only clock there is; in realtime mode they agree.
+        if task.watchdog_timeout_s > 0:
+            task.watchdog_deadline_sample = self.world.sample_index + int(
+                round(task.watchdog_timeout_s * self.world.sample_rate_hz)
+            )
+        else:  # -1: the timer never expires
+            task.watchdog_deadline_sample = None
+
+    def _watchdog_deadline(self) -> int | None:
+        deadlines = [
+            t.watchdog_deadline_sample
+            for t in self.tasks.values()
+            if t.kind == "watchdog" and t.running and t.watchdog_deadline_sample is not None
+        ]
+        return min(deadlines) if deadlines else None
+
+    def _expire_watchdogs(self) -> None:
+        now = self.world.sample_index
+        for task in self.tasks.values():
+            deadline = task.watchdog_deadline_sample
+            if task.kind == "watchdog" and task.running and deadline is not None:
+                if deadline <= now:
+                    task.watchdog_expired = True
+                    task.watchdog_deadline_sample = None
+        self._update_line()

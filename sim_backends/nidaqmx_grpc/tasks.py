@@ -1,0 +1,95 @@
+"""The state of tasks and channels on the simulated device: plain data, no gRPC.
+
+A task's kind is fixed by its first channel (DAQmx refuses mixing with -200559). Channel
+virtual names follow DAQmx: the physical name when none is given, else the given name,
+numbered name0, name1, ... when one call makes several channels.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from nidaqmx.constants import AcquisitionType, Level
+
+from sim_backends.nidaqmx_grpc.acquisition import AiAcquisition
+
+
+@dataclass
+class AiChannel:
+    virtual_name: str
+    physical_channel: str
+    min_v: float
+    max_v: float
+    terminal_config: int
+    half_range_v: float
+    signal: str  # the world signal wired to this terminal
+
+
+@dataclass
+class AoChannel:
+    virtual_name: str
+    physical_channel: str
+    min_v: float
+    max_v: float
+
+
+@dataclass
+class CoChannel:
+    virtual_name: str
+    counter: str
+    frequency_hz: float
+    duty_cycle: float
+    idle_state: Level
+    initial_delay_s: float
+    output_terminal: str
+
+
+@dataclass
+class Timing:
+    rate_hz: float | None  # None: implicit timing (counters)
+    sample_mode: AcquisitionType
+    samps_per_chan: int
+
+
+@dataclass
+class SimTask:
+    name: str
+    kind: str | None = None  # "ai", "ao", "co", "watchdog"
+    channels: list = field(default_factory=list)
+    timing: Timing | None = None
+    running: bool = False
+    input_buffer_samples: int | None = None  # set by input_buf_size / CfgInputBuffer
+    acquisition: AiAcquisition | None = None
+    # watchdog tasks only
+    watchdog_timeout_s: float = -1.0
+    watchdog_states: dict[str, Level] = field(default_factory=dict)
+    watchdog_expired: bool = False
+    watchdog_deadline_sample: int | None = None
+
+    def channel_names(self) -> str:
+        return ", ".join(c.virtual_name for c in self.channels)
+
+    def find_channels(self, names: list[str]) -> list:
+        """Channels by virtual or physical name; all channels for an empty list."""
+        if not names:
+            return list(self.channels)
+        found = []
+        for name in names:
+            for channel in self.channels:
+                physical = getattr(channel, "physical_channel", None) or getattr(
+                    channel, "counter", None
+                )
+                if name in (channel.virtual_name, physical):
+                    found.append(channel)
+                    break
+            else:
+                return []
+        return found
+
+
+def virtual_names(physical: list[str], name_to_assign: str) -> list[str]:
+    if not name_to_assign:
+        return list(physical)
+    if len(physical) == 1:
+        return [name_to_assign]
+    return [f"{name_to_assign}{i}" for i in range(len(physical))]

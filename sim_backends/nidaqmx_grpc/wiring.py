@@ -1,0 +1,41 @@
+"""Which terminal of the simulated USB-6361 is wired to what in the simulated world.
+
+The rig's wiring (docs/nidaqmx-sim.md): the MPXV5050GP output on ai0, its supply on ai1,
+the optical pickup on ai2, and the pump driver's gate on ctr0's output. An analog input
+that is not wired here is refused rather than invented (the real one would read a floating
+input); a counter that is not wired generates into nothing, which is harmless and modelled.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from sim_backends.world import SIGNALS
+
+
+def _default_inputs() -> dict[str, str]:
+    return {
+        "Dev1/ai0": "pressure_sensor_output",
+        "Dev1/ai1": "sensor_supply",
+        "Dev1/ai2": "deflection_signal",
+    }
+
+
+@dataclass(frozen=True)
+class Wiring:
+    analog_inputs: dict[str, str] = field(default_factory=_default_inputs)
+    """Physical AI channel -> world signal (names from sim_backends.world.SIGNALS)."""
+    compressor_counter: str = "Dev1/ctr0"
+    """The counter whose output drives the pump (world.set_compressor_duty)."""
+
+    def __post_init__(self) -> None:
+        for channel, signal in self.analog_inputs.items():
+            if signal not in SIGNALS:
+                raise ValueError(f"wiring: {channel} -> {signal!r}, the world has {SIGNALS}")
+
+    def describe(self) -> str:
+        inputs = ", ".join(f"{ch} = {sig}" for ch, sig in self.analog_inputs.items())
+        return f"{inputs}; {self.compressor_counter} = compressor PWM"
+
+
+DEFAULT_WIRING = Wiring()
