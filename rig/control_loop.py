@@ -107,6 +107,7 @@ class PressureLoop:
         for _ in range(blocks):
             self._read_block()
             sums += self._block_v[[self._i_output, self._i_supply, self._i_deflection]].mean(axis=1)
+            self.compressor.set_drive(0.0)  # keep writing: see step()
             self._log_block(float("nan"), float("nan"))
         mean_output_v, mean_supply_v, mean_pickup_v = sums / blocks
         self.sensor = self.sensor.zeroed(mean_output_v, mean_supply_v)
@@ -160,7 +161,10 @@ class PressureLoop:
         )
         if self.setpoint_kpa is not None:
             drive = self.pid.update(self.setpoint_kpa, stats.pressure_kpa, self.dt_s)
-            self.compressor.set_drive(drive)
+        else:
+            drive = 0.0
+        # written every iteration, also when off: a PWM board's watchdog counts on it
+        self.compressor.set_drive(drive)
         stats.duty_fraction = self.compressor.pwm.duty_fraction
         self.last = stats
         self._log_block(stats.pressure_kpa, stats.displacement_um)
