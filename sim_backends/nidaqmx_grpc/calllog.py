@@ -85,6 +85,15 @@ def _fail(context: grpc.ServicerContext, status: DaqmxStatus) -> NoReturn:
     raise AssertionError("context.abort returned")  # it raises; this keeps type checkers honest
 
 
+def _bytes_pass_through(serialize):
+    """A handler may return an already serialized response (the read hot path does)."""
+
+    def serializer(message):
+        return message if isinstance(message, bytes) else serialize(message)
+
+    return serializer
+
+
 class CallLogInterceptor(grpc.ServerInterceptor):
     def __init__(self, log: CallLog) -> None:
         self.log = log
@@ -99,7 +108,7 @@ class CallLogInterceptor(grpc.ServerInterceptor):
             return grpc.unary_unary_rpc_method_handler(
                 self._unary(rpc, handler.unary_unary),
                 request_deserializer=handler.request_deserializer,
-                response_serializer=handler.response_serializer,
+                response_serializer=_bytes_pass_through(handler.response_serializer),
             )
         if handler.unary_stream is not None:
             return grpc.unary_stream_rpc_method_handler(

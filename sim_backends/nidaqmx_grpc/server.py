@@ -8,6 +8,7 @@ Ctrl-C for programs outside this project.
 
 from __future__ import annotations
 
+import socket
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
@@ -51,6 +52,8 @@ class SimulatedDaqServer:
             ],
         )
         pb_grpc.add_NiDAQmxServicer_to_server(SimulatedDaqService(self.daq), self._server)
+        if port:
+            _check_port_free(host, port)
         try:
             bound = self._server.add_insecure_port(f"{host}:{port}")
         except RuntimeError:
@@ -84,6 +87,19 @@ class SimulatedDaqServer:
 
     def __exit__(self, *exc_info: object) -> None:
         self.stop()
+
+
+def _check_port_free(host: str, port: int) -> None:
+    # gRPC's C core would log its own multi-line bind error to stderr first; probing with a
+    # plain socket gives one clear line instead.
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as gRPC binds
+        try:
+            probe.bind((host, port))
+        except OSError as exc:
+            raise OSError(
+                f"simulated USB-6361: cannot listen on {host}:{port} ({exc.strerror})"
+            ) from None
 
 
 @contextmanager
