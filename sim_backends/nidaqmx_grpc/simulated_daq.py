@@ -1,10 +1,15 @@
-"""The simulated USB-6361 itself: tasks, validation, the world wired to its terminals.
+"""The simulated USB-6361 itself: its tasks, their states, and the world on its terminals.
 
-Everything a real device checks is checked here and refused with the real DAQmx code
-(unknown channel -200170, other device -200220, rate -200332, duty or range -200077, a
-resource two tasks want -50103). What the simulation does not model is refused with
-`not_modelled` instead of being guessed. No gRPC here: the servicer (service.py) calls
-these methods under no lock of its own; this class serialises access to the one world.
+What a real device checks is refused with the real DAQmx code: channel and timing checks
+in channels.py, and here task state (a resource two running tasks want: -50103; a write
+after the watchdog expired: -200678). What the simulation does not model is refused with
+`not_modelled` instead of being guessed. No gRPC here: the servicer (service.py) calls in
+from its worker threads, and one lock serialises access to the one world.
+
+The compressor line is derived, never stored: `_compressor_line_duty` works out what the
+wired counter's output does now (generating, idling at its idle state, forced by an
+expired watchdog, or unreserved and pulled low) and `_update_line` tells the world when
+that changes, at the world sample where it changed.
 """
 
 from __future__ import annotations
@@ -18,16 +23,13 @@ from collections.abc import Sequence
 import numpy as np
 from nidaqmx.constants import (
     AcquisitionType,
-    FrequencyUnits,
     Level,
-    TerminalConfiguration,
-    VoltageUnits,
     WatchdogCOExpirState,
     WDTTaskAction,
 )
 from nidaqmx.error_codes import DAQmxErrors
 
-from drivers import usb6361_spec as spec
+from sim_backends.nidaqmx_grpc import channels  # module: never shadow it with a local
 from sim_backends.nidaqmx_grpc.acquisition import (
     AiAcquisition,
     decimation_for,
@@ -37,30 +39,15 @@ from sim_backends.nidaqmx_grpc.acquisition import (
 from sim_backends.nidaqmx_grpc.device import SimulatedUsb6361
 from sim_backends.nidaqmx_grpc.errors import DaqmxStatus, not_modelled
 from sim_backends.nidaqmx_grpc.tasks import (
-    AiChannel,
-    AoChannel,
     CoChannel,
     SimTask,
     Timing,
-    virtual_names,
 )
 from sim_backends.nidaqmx_grpc.wiring import DEFAULT_WIRING, Wiring
 from sim_backends.world import SimWorld
 
 PACES = ("fast", "realtime")
-MAX_COUNTER_FREQUENCY_HZ = spec.TIMEBASE_HZ / 4  # a pulse needs >= 2 ticks high and low
 _POLL_S = 0.02  # longest single sleep of a waiting realtime read: stays responsive to stop
-
-
-def _invalid(detail: str) -> DaqmxStatus:
-    return DaqmxStatus(DAQmxErrors.INVALID_ATTRIBUTE_VALUE, detail)
-
-
-def _enum(enum_type, value: int, what: str):
-    try:
-        return enum_type(value)
-    except ValueError:
-        raise _invalid(f"{value} is not a valid {what}.") from None
 
 
 class SimulatedDaq:
@@ -148,134 +135,24 @@ class SimulatedDaq:
             )
         task.kind = kind
 
-    def add_ai_voltage_channels(
-        self,
-        task_name: str,
-        physical: str,
-        name_to_assign: str,
-        terminal_config: int,
-        min_v: float,
-        max_v: float,
-        units: int,
-        custom_scale: str,
-    ) -> None:
+    def _add(self, task_name: str, kind: str, make, *args) -> None:
         with self.lock:
             task = self.task(task_name)
-            channels = self.device.resolve(physical, "ai")
-            terminal = _enum(TerminalConfiguration, terminal_config, "terminal configuration")
-            if units != VoltageUnits.VOLTS.value or custom_scale:
-                raise not_modelled("AI units other than volts (custom scales, TEDS)")
-            if not (min_v < max_v):
-                raise _invalid(f"AI minimum {min_v} V must be below the maximum {max_v} V.")
-            try:
-                half_range = spec.ai_range_for(min_v, max_v)
-            except ValueError as exc:
-                raise _invalid(str(exc)) from None
-            for physical_channel in channels:
-                index = int(physical_channel.rsplit("ai", 1)[1])
-                if (
-                    terminal == TerminalConfiguration.DIFF
-                    and index >= spec.AI_PHYSICAL_CHANNELS // 2
-                ):
-                    # aiN and ai(N+8) form one differential pair; the pair is named by aiN
-                    raise _invalid(f"{physical_channel} is the negative input of a DIFF pair.")
-                if physical_channel not in self.wiring.analog_inputs:
-                    raise not_modelled(
-                        f"{physical_channel} (not wired in the simulated world; wired: "
-                        f"{self.wiring.describe()})"
-                    )
-            self._claim_kind(task, "ai")
-            for virtual, physical_channel in zip(
-                virtual_names(channels, name_to_assign), channels, strict=True
-            ):
-                task.channels.append(
-                    AiChannel(
-                        virtual,
-                        physical_channel,
-                        min_v,
-                        max_v,
-                        terminal.value,
-                        half_range,
-                        self.wiring.analog_inputs[physical_channel],
-                    )
-                )
+            new = make(self.device, self.wiring, *args)  # validates everything first
+            self._claim_kind(task, kind)
+            task.channels.extend(new)
 
-    def add_ao_voltage_channels(
-        self,
-        task_name: str,
-        physical: str,
-        name_to_assign: str,
-        min_v: float,
-        max_v: float,
-        units: int,
-        custom_scale: str,
-    ) -> None:
-        with self.lock:
-            task = self.task(task_name)
-            channels = self.device.resolve(physical, "ao")
-            if units != VoltageUnits.VOLTS.value or custom_scale:
-                raise not_modelled("AO units other than volts")
-            limit = spec.AO_RANGE_V
-            if not (-limit <= min_v < max_v <= limit):
-                raise _invalid(f"AO range {min_v}..{max_v} V is outside ±{limit:g} V.")
-            self._claim_kind(task, "ao")
-            for virtual, physical_channel in zip(
-                virtual_names(channels, name_to_assign), channels, strict=True
-            ):
-                task.channels.append(AoChannel(virtual, physical_channel, min_v, max_v))
+    def add_ai_voltage_channels(self, task_name: str, *args) -> None:
+        """Arguments as CreateAIVoltageChan (channels.ai_voltage_channels)."""
+        self._add(task_name, "ai", channels.ai_voltage_channels, *args)
 
-    def add_co_pulse_frequency_channel(
-        self,
-        task_name: str,
-        counter: str,
-        name_to_assign: str,
-        units: int,
-        idle_state: int,
-        initial_delay_s: float,
-        frequency_hz: float,
-        duty_cycle: float,
-    ) -> None:
-        with self.lock:
-            task = self.task(task_name)
-            counters = self.device.resolve(counter, "ctr")
-            if units != FrequencyUnits.HZ.value:
-                raise not_modelled("counter frequency units other than Hz")
-            idle = _enum(Level, idle_state, "idle state")
-            if idle not in (Level.LOW, Level.HIGH):
-                raise _invalid(f"Counter idle state must be LOW or HIGH, not {idle.name}.")
-            self._check_pulse(frequency_hz, duty_cycle, writing=False)
-            if initial_delay_s < 0:
-                raise _invalid(f"Initial delay {initial_delay_s} s is negative.")
-            self._claim_kind(task, "co")
-            for virtual, physical_counter in zip(
-                virtual_names(counters, name_to_assign), counters, strict=True
-            ):
-                task.channels.append(
-                    CoChannel(
-                        virtual,
-                        physical_counter,
-                        frequency_hz,
-                        duty_cycle,
-                        idle,
-                        initial_delay_s,
-                        self.device.counter_output_terminal(physical_counter),
-                    )
-                )
+    def add_ao_voltage_channels(self, task_name: str, *args) -> None:
+        """Arguments as CreateAOVoltageChan (channels.ao_voltage_channels)."""
+        self._add(task_name, "ao", channels.ao_voltage_channels, *args)
 
-    @staticmethod
-    def _check_pulse(frequency_hz: float, duty_cycle: float, *, writing: bool) -> None:
-        # DAQmx needs the duty strictly inside (0, 1). A write call reports its own codes
-        # (-200684 / -200685); creating the channel or setting the property gives -200077.
-        if not (0.0 < duty_cycle < 1.0) or math.isnan(duty_cycle):
-            detail = f"Duty cycle {duty_cycle} is not strictly between 0 and 1."
-            if writing:
-                raise DaqmxStatus(DAQmxErrors.CO_WRITE_DUTY_CYCLE_OUT_OF_RANGE, detail)
-            raise _invalid(detail)
-        if not (0.0 < frequency_hz <= MAX_COUNTER_FREQUENCY_HZ):
-            detail = f"Frequency {frequency_hz} Hz is outside 0..{MAX_COUNTER_FREQUENCY_HZ:g} Hz."
-            if writing:
-                raise DaqmxStatus(DAQmxErrors.CO_WRITE_FREQ_OUT_OF_RANGE, detail)
-            raise _invalid(detail)
+    def add_co_pulse_frequency_channel(self, task_name: str, *args) -> None:
+        """Arguments as CreateCOPulseChanFreq (channels.co_pulse_frequency_channels)."""
+        self._add(task_name, "co", channels.co_pulse_frequency_channels, *args)
 
     # -- timing -------------------------------------------------------------------------
     def cfg_samp_clk_timing(
@@ -283,7 +160,7 @@ class SimulatedDaq:
     ) -> None:
         with self.lock:
             task = self.task(task_name)
-            mode = _enum(AcquisitionType, sample_mode, "sample mode")
+            mode = channels.enum_value(AcquisitionType, sample_mode, "sample mode")
             if task.kind != "ai":
                 raise not_modelled(f"a sample clock on a {task.kind or 'empty'} task")
             if source:
@@ -291,31 +168,20 @@ class SimulatedDaq:
             if mode == AcquisitionType.HW_TIMED_SINGLE_POINT:
                 raise not_modelled("hardware-timed single-point acquisition")
             if not rate_hz > 0:
-                raise _invalid(f"Sample rate {rate_hz} S/s must be positive.")
+                raise channels.invalid(f"Sample rate {rate_hz} S/s must be positive.")
             task.timing = Timing(rate_hz, mode, samps_per_chan)
             self._check_ai_rate(task)
 
     def _check_ai_rate(self, task: SimTask) -> None:
-        if task.timing is None or task.timing.rate_hz is None or not task.channels:
-            return
-        rate, n = task.timing.rate_hz, len(task.channels)
-        limit = spec.AI_MAX_SINGLE_CHANNEL_RATE_HZ if n == 1 else spec.AI_MAX_AGGREGATE_RATE_HZ / n
-        if rate > limit:
-            raise DaqmxStatus(
-                DAQmxErrors.SAMP_RATE_TOO_HIGH,
-                f"{rate:g} S/s on {n} channel(s); the USB-6361 allows at most {limit:g} S/s "
-                f"per channel ({spec.AI_MAX_AGGREGATE_RATE_HZ:g} S/s aggregate).",
-            )
-        if decimation_for(self.world.sample_rate_hz, rate) is None:
-            raise not_modelled(
-                f"a sample rate of {rate:g} S/s: the simulated world runs at "
-                f"{self.world.sample_rate_hz:g} S/s, so rates must divide it exactly"
+        if task.timing is not None and task.timing.rate_hz is not None and task.channels:
+            channels.check_ai_rate(
+                self.world.sample_rate_hz, task.timing.rate_hz, len(task.channels)
             )
 
     def cfg_implicit_timing(self, task_name: str, sample_mode: int, samps_per_chan: int) -> None:
         with self.lock:
             task = self.task(task_name)
-            mode = _enum(AcquisitionType, sample_mode, "sample mode")
+            mode = channels.enum_value(AcquisitionType, sample_mode, "sample mode")
             if task.kind != "co":
                 raise not_modelled(f"implicit timing on a {task.kind or 'empty'} task")
             if mode != AcquisitionType.CONTINUOUS:
@@ -571,7 +437,7 @@ class SimulatedDaq:
             if task.kind != "co":
                 raise DaqmxStatus(DAQmxErrors.INVALID_TASK, f"{task_name!r} has no CO channels.")
             self._refuse_if_watchdog_expired(task)
-            self._check_pulse(frequency_hz, duty_cycle, writing=True)
+            channels.check_pulse(frequency_hz, duty_cycle, writing=True)
             self._set_pulse(task, frequency_hz, duty_cycle)
             if auto_start and not task.running:
                 self._start(task)
@@ -585,7 +451,7 @@ class SimulatedDaq:
                 self._refuse_if_watchdog_expired(task)
                 new_freq = co.frequency_hz if frequency_hz is None else frequency_hz
                 new_duty = co.duty_cycle if duty is None else duty
-                self._check_pulse(new_freq, new_duty, writing=False)
+                channels.check_pulse(new_freq, new_duty, writing=False)
                 co.frequency_hz, co.duty_cycle = new_freq, new_duty
             self._sync_running_ai()
             self._update_line()
@@ -637,16 +503,16 @@ class SimulatedDaq:
             return 1
 
     # -- watchdog -----------------------------------------------------------------------
-    def configure_watchdog_co(self, task_name: str, channels: str, states: list[int]) -> None:
+    def configure_watchdog_co(self, task_name: str, channel_names: str, states: list[int]) -> None:
         with self.lock:
             task = self.task(task_name)
             if task.kind != "watchdog":
                 raise DaqmxStatus(DAQmxErrors.ACTION_NOT_SUPPORTED_TASK_NOT_WATCHDOG)
-            counters = self.device.resolve(channels, "ctr")
+            counters = self.device.resolve(channel_names, "ctr")
             if len(states) != len(counters):
-                raise _invalid(f"{len(counters)} counters but {len(states)} states.")
+                raise channels.invalid(f"{len(counters)} counters but {len(states)} states.")
             for counter, raw in zip(counters, states, strict=True):
-                state = _enum(WatchdogCOExpirState, raw, "counter expiration state")
+                state = channels.enum_value(WatchdogCOExpirState, raw, "counter expiration state")
                 if state == WatchdogCOExpirState.NO_CHANGE:
                     raise not_modelled("the NO_CHANGE counter expiration state")
                 task.watchdog_states[counter] = Level(state.value)
@@ -656,7 +522,7 @@ class SimulatedDaq:
             task = self.task(task_name)
             if task.kind != "watchdog":
                 raise DaqmxStatus(DAQmxErrors.ACTION_NOT_SUPPORTED_TASK_NOT_WATCHDOG)
-            what = _enum(WDTTaskAction, action, "watchdog action")
+            what = channels.enum_value(WDTTaskAction, action, "watchdog action")
             self._sync_running_ai()
             if what == WDTTaskAction.RESET_TIMER:
                 if task.watchdog_expired:
