@@ -69,7 +69,7 @@ def rig_sim_daq():
     finally:
         if process.poll() is None:
             process.kill()
-            process.wait()
+        process.communicate()  # reaps it and closes its pipes
 
 
 def test_third_party_script_sees_pressure_rise_with_duty(rig_sim_daq, tmp_path):

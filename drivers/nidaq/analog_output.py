@@ -67,6 +67,7 @@ class NidaqAnalogOutput:
             raise LimitError(f"{self._where}: {volts} V outside {self.min_v}..{self.max_v} V")
         with daq_errors(f"{self._where}: writing"):
             self._writer.write_one_sample(values, timeout=self._timeout_s)
+        self._writer.verify_array_shape = False  # nidaqmx checked it once; ours is local
         self._values = values
 
     def safe_off(self) -> None:

@@ -23,9 +23,13 @@ Wiring: {wiring}
 Pace: {pace}. Ctrl-C to stop."""
 
 
-def register(subparsers) -> None:
-    from sim_backends.nidaqmx_grpc import DEFAULT_PORT, PACES
+# Repeated here so that `rig --help` does not import grpc and nidaqmx (0.4 s);
+# tests/test_nidaq_device.py checks they match sim_backends.nidaqmx_grpc.
+DEFAULT_PORT = 31763
+PACES = ("fast", "realtime")
 
+
+def register(subparsers) -> None:
     parser = subparsers.add_parser(
         "sim-daq",
         help="serve a simulated USB-6361 to nidaqmx programs (NI gRPC Device Server)",

@@ -7,6 +7,7 @@ Behind it is one SimWorld. How it works and what it refuses: docs/nidaqmx-sim.md
 """
 
 from sim_backends.nidaqmx_grpc.calllog import CallLog, CallRecord, all_call_logs
+from sim_backends.nidaqmx_grpc.device import SimulatedUsb6361
 from sim_backends.nidaqmx_grpc.server import (
     DEFAULT_PORT,
     SimulatedDaqServer,
@@ -23,6 +24,7 @@ __all__ = [
     "CallRecord",
     "SimulatedDaq",
     "SimulatedDaqServer",
+    "SimulatedUsb6361",
     "Wiring",
     "all_call_logs",
     "running_simulated_daq",

@@ -229,6 +229,7 @@ GETTERS: dict[tuple[str, str], dict[int, Getter]] = {
         0x192A: _acquired,
         0x1221: lambda t: 0 if _task(t).acquisition is None else _task(t).acquisition.read_position,
     },
+    ("Write", "UInt32"): {0x217E: lambda t: len(_task(t).channels)},
     ("Read", "String"): {0x1823: lambda t: _task(t).channel_names()},
     ("Read", "Int32"): {0x1211: lambda t: OverwriteMode.DO_NOT_OVERWRITE_UNREAD_SAMPLES.value},
     ("Read", "Bool"): {0x1215: lambda t: False},

@@ -31,6 +31,8 @@ class SimulatedUsb6361:
     product_type: str = "USB-6361"
     product_number: int = 0x77A5  # made up, not NI's catalog number
     product_category: ProductCategory = ProductCategory.X_SERIES_DAQ
+    watchdog_supported: bool = True
+    """False: refuse watchdog tasks (-200662), as a device without one would."""
 
     def _names(self, prefix: str, count: int) -> list[str]:
         return [f"{self.name}/{prefix}{i}" for i in range(count)]

@@ -40,6 +40,7 @@ DESCRIPTIONS: dict[int, str] = {
     DAQmxErrors.CAN_NOT_PERFORM_OP_WHEN_NO_CHANS_IN_TASK.value: "The task has no channels.",
     DAQmxErrors.INVALID_AO_DATA_WRITE.value: "The value written is outside the channel's range.",
     DAQmxErrors.CANT_RESET_EXPIRED_WATCHDOG.value: "An expired watchdog cannot be reset.",
+    DAQmxErrors.WATCHDOG_TIMER_NOT_SUPPORTED.value: "This device has no watchdog timer.",
 }
 
 

@@ -17,6 +17,7 @@ import grpc
 from nidaqmx._stubs import nidaqmx_pb2_grpc as pb_grpc
 
 from sim_backends.nidaqmx_grpc.calllog import CallLog, CallLogInterceptor
+from sim_backends.nidaqmx_grpc.device import SimulatedUsb6361
 from sim_backends.nidaqmx_grpc.service import SimulatedDaqService
 from sim_backends.nidaqmx_grpc.simulated_daq import SimulatedDaq
 from sim_backends.nidaqmx_grpc.wiring import DEFAULT_WIRING, Wiring
@@ -38,9 +39,10 @@ class SimulatedDaqServer:
         pace: str = "fast",
         seed: int = 0,
         wiring: Wiring = DEFAULT_WIRING,
+        device: SimulatedUsb6361 | None = None,
     ) -> None:
         self.world = world if world is not None else SimWorld(seed=seed)
-        self.daq = SimulatedDaq(self.world, pace=pace, wiring=wiring)
+        self.daq = SimulatedDaq(self.world, pace=pace, wiring=wiring, device=device)
         self.call_log = CallLog()
         self._server = grpc.server(
             ThreadPoolExecutor(max_workers=_WORKERS, thread_name_prefix="sim-usb6361"),
@@ -110,9 +112,17 @@ def running_simulated_daq(
     pace: str = "fast",
     seed: int = 0,
     wiring: Wiring = DEFAULT_WIRING,
+    device: SimulatedUsb6361 | None = None,
 ) -> Iterator[SimulatedDaqServer]:
-    """A simulated USB-6361 served on 127.0.0.1 (port 0: any free one) for the block."""
-    server = SimulatedDaqServer(world, port=port, pace=pace, seed=seed, wiring=wiring)
+    """A simulated USB-6361 served on 127.0.0.1 (port 0: any free one) for the block.
+
+    `world`: the SimWorld behind it (a new one from `seed` if None); `pace`: "fast" (a read
+    moves the world on at once) or "realtime" (wall-clock paced); `address` of the yielded
+    server is what NidaqSession's grpc_address takes.
+    """
+    server = SimulatedDaqServer(
+        world, port=port, pace=pace, seed=seed, wiring=wiring, device=device
+    )
     server.start()
     try:
         yield server

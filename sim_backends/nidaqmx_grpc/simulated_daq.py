@@ -98,6 +98,8 @@ class SimulatedDaq:
                 raise DaqmxStatus(
                     DAQmxErrors.INVALID_DEVICE_ID, f"Device {device_name!r} is not present."
                 )
+            if not self.device.watchdog_supported:
+                raise DaqmxStatus(DAQmxErrors.WATCHDOG_TIMER_NOT_SUPPORTED)
             if not (timeout_s == -1 or timeout_s > 0):
                 raise DaqmxStatus(
                     DAQmxErrors.WATCHDOG_TIMEOUT_OUT_OF_RANGE_AND_NOT_SPECIAL_VAL,
