@@ -46,6 +46,8 @@ def ai_voltage_channels(
 ) -> list[AiChannel]:
     names = device.resolve(physical, "ai")
     terminal = enum_value(TerminalConfiguration, terminal_config, "terminal configuration")
+    if terminal == TerminalConfiguration.PSEUDO_DIFF:  # X Series inputs: RSE, NRSE, DIFF
+        raise invalid("The USB-6361 has no pseudo-differential input configuration.")
     if units != VoltageUnits.VOLTS.value or custom_scale:
         raise not_modelled("AI units other than volts (custom scales, TEDS)")
     if not min_v < max_v:
