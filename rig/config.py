@@ -41,11 +41,13 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "name": Key(str),
         "backend": Key(str, choices=BACKENDS, default="sim"),
         "calibration_dir": Key(str, default=""),
+        "calibration_max_age": Key(float, "s", 0.0, math.inf, default="90 day"),
     },
     "components": {
         "cantilever": Key(str),
         "holder": Key(str),
         "pressure_sensor": Key(str),
+        "stage": Key(str),
     },
     "daq": {
         "device": Key(str),

@@ -30,7 +30,14 @@ def add_common_run_options(parser) -> None:
     parser.add_argument("--config", default=None, help="rig config TOML [shipped simulated rig]")
     parser.add_argument("--seed", type=_seed, default=None, help="simulation seed [config]")
     parser.add_argument("--backend", choices=BACKENDS, default=None, help="[config's backend]")
-    parser.add_argument("--calibration-dir", default=None, type=Path, help="calibration records")
+    parser.add_argument(
+        "--calibration-dir", default=None, type=Path, help="calibration records [config's]"
+    )
+    parser.add_argument(
+        "--accept-calibration",
+        action="store_true",
+        help="use records made with other components (recorded in the run file)",
+    )
 
 
 def _seed(text: str) -> int:
@@ -98,6 +105,7 @@ def run(args) -> int:
         seed=args.seed,
         backend=args.backend,
         calibration_dir=args.calibration_dir,
+        accept_calibration=args.accept_calibration,
         progress=_progress,
     )
     png = None
@@ -110,11 +118,11 @@ def run(args) -> int:
             "status": outcome.status,
             "error": outcome.error,
             "simulated_time_s": outcome.simulated_time_s,
-            "steps": [{k: _json_safe(v) for k, v in s.items()} for s in outcome.steps],
+            "steps": [{k: _json_safe(v) for k, v in s.items()} for s in (outcome.result or [])],
         }
         print(json.dumps(doc, indent=2))
-    elif outcome.steps:
-        print(format_table(outcome.steps))
+    elif outcome.result:
+        print(format_table(outcome.result))
     print(f"run file: {outcome.path} ({outcome.status})", file=sys.stderr)
     if png:
         print(f"plot:     {png}", file=sys.stderr)

@@ -1,0 +1,93 @@
+"""Which calibration records a run may use: the staleness rules.
+
+A run names the kinds it needs. For each:
+* missing: refused (there is nothing to compute with);
+* made with other components than the rig config names: refused on hardware unless the
+  user overrides it (`--accept-calibration`), and the override is recorded in the run
+  file; on a simulated rig a warning;
+* older than `[rig] calibration_max_age`: a warning, recorded in the run file.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+
+from calibration.records import KINDS, CalibrationError, CalibrationRecord, store_for
+from rig.config import RigConfig
+from rig.errors import UsageError
+
+HARDWARE_BACKENDS = ("nidaqmx",)
+
+
+@dataclass
+class CalibrationUse:
+    records: dict[str, CalibrationRecord]
+    directory: str
+    warnings: list[str] = field(default_factory=list)
+    overrides: list[str] = field(default_factory=list)
+
+    def embedded(self) -> dict:
+        return {kind: r.embedded() for kind, r in self.records.items()}
+
+
+def calibration_directory(config: RigConfig, given: Path | None) -> Path | None:
+    if given is not None:
+        return Path(given)
+    configured = config["rig"]["calibration_dir"]
+    return Path(configured) if configured else None
+
+
+def select_records(
+    config: RigConfig,
+    needed: tuple[str, ...],
+    *,
+    backend: str,
+    calibration_dir: Path | None = None,
+    accept_calibration: bool = False,
+    now: datetime | None = None,
+) -> CalibrationUse:
+    directory = calibration_directory(config, calibration_dir)
+    store = store_for(directory)
+    try:
+        current = store.current()
+    except CalibrationError as exc:
+        raise UsageError(str(exc)) from None
+    use = CalibrationUse({}, str(store.directory))
+    hardware = backend in HARDWARE_BACKENDS
+    max_age_s = config["rig"]["calibration_max_age"]
+    now = now or datetime.now(UTC)
+    for kind in needed:
+        record = current.get(kind)
+        if record is None:
+            raise UsageError(
+                f"no {kind} calibration record in {store.directory}: run "
+                f"`{KINDS[kind].procedure}` first"
+            )
+        for role in KINDS[kind].components:
+            installed = config["components"][role]
+            made_with = record.components.get(role, "")
+            if made_with == installed:
+                continue
+            problem = (
+                f"{kind} record {record.id} was made with {role} {made_with!r}, "
+                f"but the rig config names {installed!r}"
+            )
+            if hardware and not accept_calibration:
+                raise UsageError(
+                    f"{problem}: recalibrate (`{KINDS[kind].procedure}`) or pass "
+                    "--accept-calibration to use it anyway (recorded in the run file)"
+                )
+            if accept_calibration:
+                use.overrides.append(problem)
+            else:
+                use.warnings.append(problem)
+        age_s = record.age_s(now)
+        if age_s > max_age_s:
+            use.warnings.append(
+                f"{kind} record {record.id} is {age_s / 86400:.0f} days old "
+                f"(older than the {max_age_s / 86400:g} days of [rig] calibration_max_age)"
+            )
+        use.records[kind] = record
+    return use
