@@ -131,6 +131,14 @@ def test_raw_ao_value_outside_its_range_is_refused(grpc_options):
         assert caught.value.error_code == -200561
 
 
+def test_the_nidaqmx_client_is_the_pinned_version():
+    import importlib.metadata
+
+    from sim_backends.nidaqmx_grpc.server import NIDAQMX_VERSION
+
+    assert importlib.metadata.version("nidaqmx") == NIDAQMX_VERSION == "1.7.0"
+
+
 def test_rig_sim_daq_options_match_the_server():
     from rig.commands import sim_daq
     from sim_backends import nidaqmx_grpc

@@ -66,7 +66,7 @@ class NidaqAnalogInput:
                 )
             self._reader = AnalogMultiChannelReader(self._task.in_stream)
         except BaseException:
-            self._task.close()
+            session.discard_task(self._task)
             raise
         self._running = False
         self._closed = False

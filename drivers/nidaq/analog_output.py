@@ -46,7 +46,7 @@ class NidaqAnalogOutput:
             # auto_start: an on-demand AO task starts on its first write, as DAQmx intends
             self._writer = AnalogMultiChannelWriter(self._task.out_stream, auto_start=True)
         except BaseException:
-            self._task.close()
+            session.discard_task(self._task)
             raise
         self._values = np.zeros(len(self.physical_channels))
         self._closed = False

@@ -70,7 +70,7 @@ class NidaqCounterPwm:
             # auto_start off: the task runs only when we start it, never as a side effect
             self._writer = CounterWriter(self._task.out_stream, auto_start=False)
         except BaseException:
-            self._task.close()
+            session.discard_task(self._task)
             raise
         self.watchdog = (
             NidaqPwmWatchdog(session, self.counter, watchdog_timeout_s, required=require_watchdog)

@@ -77,6 +77,15 @@ class NidaqSession:
         with daq_errors(f"DAQ {self.describe()}: creating the {purpose} task"):
             return nidaqmx.Task(grpc_options=self.grpc_options())
 
+    @staticmethod
+    def discard_task(task: nidaqmx.Task) -> None:
+        """Close a half-configured task while another error is on its way out: a failure
+        to close must not replace the error that explains what went wrong."""
+        try:
+            task.close()
+        except Exception:
+            pass
+
     def close(self) -> None:
         """Close the gRPC channel; tasks must be closed first (the drivers' close does)."""
         if self._channel is not None:

@@ -169,6 +169,14 @@ class AiAcquisition:
             self.read_position += n
             return out
         assert self._ring is not None
+        if self.sync() < n:  # only a second reader of the same task can get here
+            raise DaqmxStatus(
+                DAQmxErrors.SAMPLES_NOT_YET_AVAILABLE,
+                f"{n} samples per channel requested, fewer acquired.",
+                samps_per_chan_read=0,
+            )
+        if self.error is not None:
+            raise self.error
         start = self.read_position % self.capacity
         first = min(n, self.capacity - start)
         out = np.empty((self.n_channels, n))

@@ -8,7 +8,9 @@ Ctrl-C for programs outside this project.
 
 from __future__ import annotations
 
+import importlib.metadata
 import socket
+import warnings
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
@@ -24,6 +26,9 @@ from sim_backends.nidaqmx_grpc.wiring import DEFAULT_WIRING, Wiring
 from sim_backends.world import SimWorld
 
 DEFAULT_PORT = 31763  # the NI gRPC Device Server's usual port
+NIDAQMX_VERSION = "1.7.0"
+"""The client this server was built and checked against (pinned in pyproject.toml): the
+stubs it imports and the RPCs it expects are that version's."""
 # Each blocking realtime read holds a worker; 16 is the real server's pool size too.
 _WORKERS = 16
 _MESSAGE_LIMIT = 256 * 1024 * 1024  # large reads; gRPC's 4 MiB default is ~500 k doubles
@@ -41,6 +46,13 @@ class SimulatedDaqServer:
         wiring: Wiring = DEFAULT_WIRING,
         device: SimulatedUsb6361 | None = None,
     ) -> None:
+        installed = importlib.metadata.version("nidaqmx")
+        if installed != NIDAQMX_VERSION:
+            warnings.warn(
+                f"simulated USB-6361: built for nidaqmx {NIDAQMX_VERSION}, found {installed}; "
+                "check the call log for UNIMPLEMENTED calls",
+                stacklevel=2,
+            )
         self.world = world if world is not None else SimWorld(seed=seed)
         self.daq = SimulatedDaq(self.world, pace=pace, wiring=wiring, device=device)
         self.call_log = CallLog()
