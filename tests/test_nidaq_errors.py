@@ -133,6 +133,7 @@ def test_session_refuses_malformed_config_values():
         NidaqSession("Dev1", "localhost")
     with pytest.raises(ValueError, match="Dev1"):
         NidaqSession("Dev1/ai0")
+    assert not NidaqSession("Dev1", "").is_remote  # the rig config's "no address"
 
 
 # -- what a real device validates ----------------------------------------------------------

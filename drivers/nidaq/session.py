@@ -27,7 +27,9 @@ class NidaqSession:
         device: str = "Dev1",
         grpc_address: str | None = None,
     ) -> None:
-        """`device` as NI MAX names it; `grpc_address` "host:port", or None for local."""
+        """`device` as NI MAX names it; `grpc_address` "host:port", or None / "" for the
+        local driver (the rig config's [daq] grpc_address defaults to "")."""
+        grpc_address = grpc_address or None
         if not device or "/" in device:
             raise ValueError(f"DAQ device name {device!r}: expected a name like 'Dev1'")
         if grpc_address is not None and not _ADDRESS.match(grpc_address):
