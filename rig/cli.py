@@ -21,6 +21,7 @@ from rig.errors import RunFailed, UsageError
 COMMAND_MODULES = (
     "rig.commands.sweep",
     "rig.commands.show",
+    "rig.commands.calibrate",
     "rig.commands.model",
     "rig.commands.devices",
     "rig.commands.sim_daq",

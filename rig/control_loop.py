@@ -72,6 +72,8 @@ class PressureLoop:
         self._pressure_kpa = np.empty(block_samples)
         self._displacement_um = np.empty(block_samples)
         self.setpoint_kpa: float | None = None
+        self.last_supply_v = float("nan")
+        """Block mean of the measured sensor supply, for calibrations and checks."""
         self.step_index = -1
         self.last: BlockStats | None = None
 
@@ -134,6 +136,7 @@ class PressureLoop:
         displacement *= self.pickup.sensitivity_nm_per_v * 1e-3
         time_s = self.time_s
         n = pressure.shape[0]
+        self.last_supply_v = float(supply_v.sum()) / n
         if self.watchdog is not None and self.watchdog.expired:
             raise SafetyTrip(
                 f"loop stalled for more than {self.watchdog.timeout_s:g} s of wall time "
@@ -142,7 +145,7 @@ class PressureLoop:
         self.safety.check(
             self.sensor,
             mean_output_v=float(output_v.sum()) / n,
-            mean_supply_v=float(supply_v.sum()) / n,
+            mean_supply_v=self.last_supply_v,
             peak_pressure_kpa=float(pressure.max()),
             time_s=time_s,
         )

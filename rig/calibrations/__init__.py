@@ -1,0 +1,1 @@
+"""Calibration procedures: each a run on the rig that ends in a new calibration record."""

@@ -1,0 +1,258 @@
+"""`rig calibrate ...`: calibration procedures and the records they leave.
+
+Each procedure is a run (it writes a run file like any other) that ends in a new record
+in the calibration folder (`--calibration-dir`, or the config's; on the simulated rig
+without either, `./calibration-records`, started from the shipped records). A new record
+supersedes the current one of its kind; nothing is overwritten.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from datetime import UTC, datetime
+from pathlib import Path
+
+from calibration.records import KINDS, CalibrationError, CalibrationRecord, store_for
+from rig.calibration_check import calibration_directory
+from rig.commands.sweep import _progress, add_common_run_options
+from rig.config import load_config
+from rig.errors import RunFailed, UsageError
+from rig.parameters import QuantityParameter, add_options, parse_all
+from rig.protocols import pressure_sweep
+from rig.provenance import software_version
+
+DURATION = QuantityParameter("duration", "s", "2s", "averaging time", 0.05, 600.0)
+AERO_PARAMETERS = (
+    *pressure_sweep.PARAMETERS[:3],
+    QuantityParameter("dwell", "s", "1s", "time held and averaged after settling", 0.0, 3600.0),
+)
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser("calibrate", help="calibration procedures and records")
+    procedures = parser.add_subparsers(dest="procedure", required=True, metavar="PROCEDURE")
+
+    zero = procedures.add_parser("pressure-zero", help="pressure sensor offset, pump off")
+    add_options(zero, (DURATION,))
+    add_common_run_options(zero)
+    zero.add_argument("--json", action="store_true", help="print the new record as JSON")
+    zero.set_defaults(func=run_pressure_zero_command)
+
+    aero = procedures.add_parser("aero", help="air-stream map: slope and lift-off (Fig. 7)")
+    add_options(aero, AERO_PARAMETERS)
+    aero.add_argument(
+        "--cantilever",
+        choices=("stiff", "soft"),
+        default="stiff",
+        help="Table 1 lever, for the effective-pressure factor [stiff]",
+    )
+    add_common_run_options(aero)
+    aero.add_argument("--json", action="store_true", help="print the new record as JSON")
+    aero.set_defaults(func=run_aero_command)
+
+    show = procedures.add_parser("show", help="the current records, their age and origin")
+    show.add_argument("--config", default=None, help="rig config TOML [shipped simulated rig]")
+    show.add_argument("--calibration-dir", default=None, type=Path)
+    show.add_argument("--history", action="store_true", help="every record, oldest first")
+    show.add_argument("--json", action="store_true")
+    show.set_defaults(func=run_show)
+
+
+def _store_new_record(args, config, kind, values, outcome, *, method, tables=None):
+    directory = calibration_directory(config, args.calibration_dir)
+    store = store_for(directory, for_writing=True)
+    try:
+        record = store.write(
+            kind,
+            values,
+            rig=config["rig"]["name"],
+            components=config["components"],
+            method=method,
+            source_run=str(Path(outcome.path).resolve()),
+            source_run_uid=outcome.run_uid,
+            software_version=software_version(),
+            tables=tables,
+        )
+    except (CalibrationError, OSError) as exc:
+        raise RunFailed(f"the calibration ran but its record could not be stored: {exc}") from exc
+    if directory is None:
+        print(
+            f"rig: note: no calibration folder configured; the record went to {store.directory}/"
+            f" (use it with --calibration-dir {store.directory})",
+            file=sys.stderr,
+        )
+    return record
+
+
+def _report(args, record: CalibrationRecord, outcome) -> int:
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "record": record.record,
+                    "values": record.values,
+                    "path": record.path,
+                    "run_file": str(outcome.path),
+                },
+                indent=2,
+            )
+        )
+    else:
+        print(record.text, end="")
+        print(f"record:   {record.path}", file=sys.stderr)
+    print(f"run file: {outcome.path} ({outcome.status})", file=sys.stderr)
+    return 0
+
+
+def _require_complete(outcome) -> None:
+    if outcome.status != "complete":
+        raise RunFailed(
+            f"{outcome.error} (status {outcome.status}; no record stored; data in {outcome.path})"
+        )
+
+
+def run_pressure_zero_command(args) -> int:
+    from rig.calibrations.pressure_zero import run_pressure_zero
+
+    duration_s = DURATION.parse(args.duration)
+    config = load_config(args.config)
+    outcome = run_pressure_zero(
+        config,
+        duration_s,
+        args.out,
+        seed=args.seed,
+        backend=args.backend,
+        calibration_dir=args.calibration_dir,
+    )
+    _require_complete(outcome)
+    from rig.calibration_check import select_records
+
+    previous = (
+        select_records(
+            config,
+            ("pressure-sensor",),
+            backend=outcome_backend(args, config),
+            calibration_dir=args.calibration_dir,
+            accept_calibration=True,
+        )
+        .records["pressure-sensor"]
+        .values
+    )
+    values = {
+        **outcome.result,
+        "sensitivity_per_kpa": previous["sensitivity_per_kpa"],
+        "span_uncertainty_fraction": previous.get("span_uncertainty_fraction", 0.025),
+    }
+    record = _store_new_record(
+        args,
+        config,
+        "pressure-sensor",
+        values,
+        outcome,
+        method=f"zero: pump off, line vented, Vout/Vs averaged {values['duration_s']:g} s; "
+        "sensitivity carried over from the previous record",
+    )
+    return _report(args, record, outcome)
+
+
+def outcome_backend(args, config) -> str:
+    return args.backend or config["rig"]["backend"]
+
+
+def run_aero_command(args) -> int:
+    from rig.calibrations.aero import aero_values, run_aero
+
+    values = parse_all(AERO_PARAMETERS, {p.name: getattr(args, p.name) for p in AERO_PARAMETERS})
+    config = load_config(args.config)
+    outcome = run_aero(
+        config,
+        values,
+        args.out,
+        cantilever=args.cantilever,
+        seed=args.seed,
+        backend=args.backend,
+        calibration_dir=args.calibration_dir,
+        progress=_progress,
+    )
+    _require_complete(outcome)
+    from rig.calibration_check import select_records
+
+    records = select_records(
+        config,
+        ("pressure-sensor", "deflection"),
+        backend=outcome_backend(args, config),
+        calibration_dir=args.calibration_dir,
+        accept_calibration=True,
+    ).records
+    record_values, fit = aero_values(outcome.result, records, args.cantilever)
+    steps = outcome.result
+    record = _store_new_record(
+        args,
+        config,
+        "aero",
+        record_values,
+        outcome,
+        method=f"pressure sweep {values['start']:g}..{values['stop']:g} kPa by "
+        f"{values['step']:g} kPa, dwell {values['dwell']:g} s; smooth-hinge fit of "
+        "displacement vs line pressure",
+        tables={
+            "fit": {
+                "pressure_kpa": [s["mean_pressure_kpa"] for s in steps],
+                "displacement_um": [s["mean_displacement_um"] for s in steps],
+                "residual_um": [float(r) for r in fit.residuals],
+            }
+        },
+    )
+    return _report(args, record, outcome)
+
+
+def run_show(args) -> int:
+    config = load_config(args.config)
+    store = store_for(calibration_directory(config, args.calibration_dir))
+    try:
+        records = store.records() if args.history else list(store.current().values())
+    except CalibrationError as exc:
+        raise UsageError(str(exc)) from None
+    now = datetime.now(UTC)
+    rows = []
+    for r in records:
+        mismatched = {
+            role: (r.components.get(role), config["components"][role])
+            for role in KINDS[r.kind].components
+            if r.components.get(role) != config["components"][role]
+        }
+        rows.append(
+            {
+                "kind": r.kind,
+                "id": r.id,
+                "path": r.path,
+                "date": r.record["date"],
+                "age_days": r.age_s(now) / 86400,
+                "method": r.record["method"],
+                "components": r.components,
+                "matches_config": not mismatched,
+                "source_run": r.record.get("source_run", ""),
+                "supersedes": r.record.get("supersedes", ""),
+                "values": r.values,
+            }
+        )
+    if args.json:
+        print(json.dumps({"folder": str(store.directory), "records": rows}, indent=2))
+        return 0
+    print(
+        f"calibration folder: {store.directory}{' (shipped, read-only)' if store.read_only else ''}"
+    )
+    for row in rows:
+        flag = "" if row["matches_config"] else "  [made with other components than the config]"
+        print(f"\n{row['kind']}: {row['id']}  ({row['age_days']:.1f} days old){flag}")
+        print(f"  file:       {row['path']}")
+        print(f"  made with:  {', '.join(f'{k} {v}' for k, v in row['components'].items())}")
+        print(f"  method:     {row['method']}")
+        if row["source_run"]:
+            print(f"  from run:   {row['source_run']}")
+        if row["supersedes"]:
+            print(f"  supersedes: {row['supersedes']}")
+        for name, value in row["values"].items():
+            print(f"  {name} = {value:g}" if isinstance(value, float) else f"  {name} = {value}")
+    return 0

@@ -1,0 +1,108 @@
+"""Calibration records: reading, supersession, history, and errors naming file and field."""
+
+from datetime import UTC, datetime, timedelta
+
+import pytest
+
+from calibration.records import (
+    KINDS,
+    CalibrationError,
+    CalibrationStore,
+    read_record,
+    store_for,
+)
+
+COMPONENTS = {
+    "pressure_sensor": "MPXV5050GP #1",
+    "cantilever": "NCHV 12345",
+    "holder": "holder #2",
+    "stage": "Nano-M350 2701",
+}
+DEFLECTION = {"sensitivity_nm_per_v": 650.0, "uncertainty_nm_per_v": 2.0}
+
+
+def write(store, kind="deflection", values=DEFLECTION, when=None, **kw):
+    return store.write(
+        kind, values, rig="test rig", components=COMPONENTS, method="test", now=when, **kw
+    )
+
+
+def test_shipped_records_cover_every_kind_and_are_valid():
+    store = store_for(None)
+    assert store.read_only
+    current = store.current()
+    assert set(current) == set(KINDS)
+    for record in current.values():
+        assert record.components  # each says what it was made with
+
+
+def test_a_new_record_supersedes_and_the_history_stays(tmp_path):
+    store = CalibrationStore(tmp_path)
+    t0 = datetime(2026, 12, 1, tzinfo=UTC)
+    first = write(store, when=t0)
+    second = write(
+        store, values={**DEFLECTION, "sensitivity_nm_per_v": 655.0}, when=t0 + timedelta(days=1)
+    )
+    assert second.record["supersedes"] == first.id
+    assert store.current()["deflection"].id == second.id
+    assert [r.id for r in store.history("deflection")] == [first.id, second.id]
+    assert read_record(tmp_path / f"{first.id}.toml").values["sensitivity_nm_per_v"] == 650.0
+
+
+def test_records_are_never_overwritten(tmp_path):
+    store = CalibrationStore(tmp_path)
+    when = datetime(2026, 12, 1, tzinfo=UTC)
+    write(store, when=when)
+    with pytest.raises(FileExistsError):
+        write(store, when=when)  # same instant, same file name: refused, not replaced
+
+
+def test_the_shipped_folder_is_read_only():
+    with pytest.raises(CalibrationError, match="read-only"):
+        write(store_for(None))
+
+
+def test_writing_without_a_folder_starts_from_the_shipped_history(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    store = store_for(None, for_writing=True)
+    new = write(store)
+    assert new.record["supersedes"] == "deflection-sim-0001"
+    assert len(store.history("deflection")) == 2
+
+
+@pytest.mark.parametrize(
+    ("damage", "message"),
+    [
+        (lambda t: t.replace("[values]", "[valuez]"), "missing [values] table"),
+        (lambda t: t.replace('method = "test"', ""), "missing field [record] method"),
+        (
+            lambda t: t.replace("sensitivity_nm_per_v = 650.0", ""),
+            "missing number [values] sensitivity_nm_per_v",
+        ),
+        (
+            lambda t: t.replace("sensitivity_nm_per_v = 650.0", 'sensitivity_nm_per_v = "650"'),
+            "missing number [values] sensitivity_nm_per_v",
+        ),
+        (
+            lambda t: t.replace('cantilever = "NCHV 12345"', ""),
+            "missing field [record.components] cantilever",
+        ),
+        (lambda t: t.replace('kind = "deflection"', 'kind = "magic"'), "kind 'magic'"),
+        (lambda t: t[: len(t) // 2] + "= = =", "not valid TOML"),
+    ],
+)
+def test_a_corrupt_or_incomplete_record_names_the_file_and_field(tmp_path, damage, message):
+    record = write(CalibrationStore(tmp_path / "good"))
+    bad = tmp_path / "bad.toml"
+    bad.write_text(damage(record.text))
+    with pytest.raises(CalibrationError) as caught:
+        read_record(bad)
+    assert str(bad) in str(caught.value) and message in str(caught.value)
+
+
+def test_a_folder_with_a_broken_record_is_an_error_not_a_silent_skip(tmp_path):
+    store = CalibrationStore(tmp_path)
+    write(store)
+    (tmp_path / "zz-broken.toml").write_text("[record]\nkind = 'deflection'\n")
+    with pytest.raises(CalibrationError, match="zz-broken.toml"):
+        store.current()

@@ -1,0 +1,85 @@
+"""Which records a run may use: missing, other components, too old, and the override."""
+
+from datetime import UTC, datetime, timedelta
+
+import h5py
+import pytest
+
+from calibration.records import CalibrationStore, shipped_dir
+from rig.calibration_check import select_records
+from rig.errors import UsageError
+from rig.parameters import parse_all
+from rig.protocols import pressure_sweep
+from rig.sweep_run import run_sweep
+from tests.conftest import sim_config
+
+NEEDED = ("pressure-sensor", "deflection")
+OTHER_LEVER = {'cantilever = "sim-NCHV-stiff"': 'cantilever = "NCHV serial 999"'}
+
+
+def copy_of_shipped(tmp_path):
+    folder = tmp_path / "cal"
+    folder.mkdir()
+    for path in shipped_dir().glob("*.toml"):
+        (folder / path.name).write_text(path.read_text())
+    return folder
+
+
+def test_matching_records_are_used_without_warnings():
+    use = select_records(sim_config(), NEEDED, backend="sim")
+    assert set(use.records) == set(NEEDED) and not use.warnings
+
+
+def test_a_missing_record_is_refused(tmp_path):
+    folder = copy_of_shipped(tmp_path)
+    for path in folder.glob("deflection-*.toml"):
+        path.unlink()
+    with pytest.raises(UsageError, match="no deflection calibration record.*rig calibrate"):
+        select_records(sim_config(), NEEDED, backend="sim", calibration_dir=folder)
+
+
+def test_other_components_refused_on_hardware():
+    with pytest.raises(UsageError, match="made with cantilever 'sim-NCHV-stiff'.*--accept"):
+        select_records(sim_config(**OTHER_LEVER), NEEDED, backend="nidaqmx")
+
+
+def test_other_components_with_override_on_hardware_is_recorded():
+    use = select_records(
+        sim_config(**OTHER_LEVER), NEEDED, backend="nidaqmx", accept_calibration=True
+    )
+    assert use.overrides and "NCHV serial 999" in use.overrides[0]
+
+
+def test_other_components_on_the_simulated_rig_warn():
+    use = select_records(sim_config(**OTHER_LEVER), NEEDED, backend="sim")
+    assert use.warnings and not use.overrides
+
+
+def test_an_old_record_warns(tmp_path):
+    config = sim_config(**{'calibration_max_age = "3650 day"': 'calibration_max_age = "30 day"'})
+    later = datetime(2026, 12, 14, tzinfo=UTC) + timedelta(days=45)
+    use = select_records(config, NEEDED, backend="sim", now=later)
+    assert any("45 days old" in w for w in use.warnings)
+    store = CalibrationStore(copy_of_shipped(tmp_path))
+    store.write(
+        "deflection",
+        {"sensitivity_nm_per_v": 666.7, "uncertainty_nm_per_v": 1.0},
+        rig="sim",
+        components=config["components"],
+        method="fresh",
+        now=later,
+    )
+    use = select_records(config, NEEDED, backend="sim", calibration_dir=store.directory, now=later)
+    assert not any("deflection" in w for w in use.warnings)  # the new record is current
+
+
+def test_the_run_file_records_the_override_and_embeds_the_records(tmp_path):
+    values = parse_all(pressure_sweep.PARAMETERS, {"stop": "1kPa", "dwell": "0.2s"})
+    outcome = run_sweep(
+        sim_config(**OTHER_LEVER), values, tmp_path / "run.h5", accept_calibration=True
+    )
+    assert outcome.status == "complete"
+    with h5py.File(outcome.path, "r") as f:
+        assert "NCHV serial 999" in f.attrs["calibration_overrides"]
+        assert "deflection-sim-0001" in f.attrs["calibration_json"]
+        assert "sensitivity_nm_per_v" in f.attrs["calibration_json"]
