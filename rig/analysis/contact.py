@@ -33,9 +33,10 @@ from rig.analysis._checks import finite_samples, oriented, robust_sigma, runs_of
 from rig.analysis.grating_profile import PAPER_GRATING, GratingReference, GratingSpec, fit_reference
 from rig.analysis.steps import measure_pitch
 
-
 MIN_POSITION_TOLERANCE_M = 1e-9
 POST_FALL_WINDOW_MIN_M = 20e-9
+CONTINUATION_TRAVEL_M = 5e-9  # averaging length of the gap for the continuation test
+MERGE_SAMPLES = 2
 POST_FALL_Z = 3.0  # one-sided: pure Gaussian noise exceeds it in 0.13 % of passes
 
 
@@ -45,7 +46,8 @@ class ContactLossInterval:
 
     `after_edge` is the kind of the last grating edge the tip passed before the run, in the
     tip's own time order ("rise": surface went up under the tip, "fall": it went down), with
-    `after_edge_m` the travel from that edge's end to the first sample of the run.
+    `after_edge_m` the travel from that edge's end to the first sample of the run (negative
+    when the run starts on the edge itself).
     """
 
     start_index: int
@@ -113,22 +115,76 @@ def threshold_sigmas(n_samples: int, false_alarm_probability: float) -> float:
     return max(3.0, float(norm.isf(per_sample)))
 
 
-def _edge_context(
-    reference: GratingReference, x: np.ndarray, direction: int
-) -> tuple[np.ndarray, np.ndarray, list[str]]:
-    """Edge ends in the tip's travel coordinate s = direction * x, their kinds, in s order."""
+@dataclass(frozen=True)
+class TipEdges:
+    """The reference's edges as the tip meets them: travel s = direction * x, in s order.
+
+    kinds are in the tip's time order ("rise": the surface goes up under the tip).
+    """
+
+    starts: np.ndarray
+    ends: np.ndarray
+    kinds: tuple[str, ...]
+
+
+def tip_edges(reference: GratingReference, x: np.ndarray, direction: int) -> TipEdges:
+    """Every edge of `reference` over the span of x (plus a pitch each side), as met."""
     edges = reference.edges(float(x.min()) - reference.pitch, float(x.max()) + reference.pitch)
-    ends, kinds = [], []
     flip = {"rise": "fall", "fall": "rise"}
-    for edge in edges:
-        if direction > 0:
-            ends.append(edge.x_end_m)
-            kinds.append(edge.kind)
-        else:
-            ends.append(-edge.x_start_m)
-            kinds.append(flip[edge.kind])
-    order = np.argsort(ends)
-    return np.asarray(ends)[order], order, [kinds[i] for i in order]
+    if direction > 0:
+        starts = [e.x_start_m for e in edges]
+        ends = [e.x_end_m for e in edges]
+        kinds = [e.kind for e in edges]
+    else:
+        starts = [-e.x_end_m for e in edges]
+        ends = [-e.x_start_m for e in edges]
+        kinds = [flip[e.kind] for e in edges]
+    order = np.argsort(starts)
+    return TipEdges(
+        starts=np.asarray(starts, dtype=float)[order],
+        ends=np.asarray(ends, dtype=float)[order],
+        kinds=tuple(kinds[i] for i in order),
+    )
+
+
+def _flag(
+    reference: GratingReference,
+    x: np.ndarray,
+    z: np.ndarray,
+    tolerance: float,
+    threshold_m: float | None,
+    false_alarm_probability: float,
+    min_threshold_m: float,
+    step_travel: float,
+) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Gap above the upper envelope, out-of-contact flags, noise sigma and threshold."""
+    top = reference.upper_envelope_m(x, tolerance)
+    bottom = reference.lower_envelope_m(x, tolerance)
+    gap = z - top
+    flat = (top - bottom) <= 1e-3 * reference.height  # the surface is flat around the sample
+    residual = z[flat] - reference.height_at(x[flat])
+    if residual.size < 8:
+        raise ValueError("too few samples on the flat parts of the grating to estimate the noise")
+    sigma = robust_sigma(residual)
+    if threshold_m is None:
+        threshold = max(threshold_sigmas(z.size, false_alarm_probability) * sigma, min_threshold_m)
+    else:
+        threshold = float(threshold_m)
+
+    # hysteresis: runs where the gap, averaged over CONTINUATION_TRAVEL_M of travel, stays
+    # above half the threshold and that reach the full threshold in some single sample;
+    # runs a sample or two apart are one flight
+    width = max(1, int(round(CONTINUATION_TRAVEL_M / max(step_travel, 1e-15))))
+    smooth = np.convolve(gap, np.ones(width) / width, mode="same") if width > 1 else gap
+    candidate = (smooth > 0.5 * threshold) | (gap > threshold)
+    out = np.zeros(z.size, dtype=bool)
+    for a, b in runs_of_true(candidate):
+        if np.any(gap[a:b] > threshold):
+            out[a:b] = True
+    for a, b in runs_of_true(~out):
+        if 0 < a and b < out.size and b - a <= MERGE_SAMPLES:
+            out[a:b] = True
+    return gap, out, sigma, threshold
 
 
 def detect_contact_loss(
@@ -156,6 +212,7 @@ def detect_contact_loss(
     dt = float(np.median(np.diff(t)))
     if not dt > 0:
         raise ValueError("time_s must increase from sample to sample")
+    fitted = reference is None
     if reference is None:
         try:
             pitch_guess = measure_pitch(x, z).pitch_m
@@ -168,32 +225,21 @@ def detect_contact_loss(
         tolerance = max(MIN_POSITION_TOLERANCE_M, 4.0 * sigma_x)
     else:
         tolerance = float(position_tolerance_m)
-    top = reference.upper_envelope_m(x, tolerance)
-    bottom = reference.lower_envelope_m(x, tolerance)
-    gap = z - top
-    flat = (top - bottom) <= 1e-3 * reference.height  # the surface is flat around the sample
-    residual = z[flat] - reference.height_at(x[flat])
-    if residual.size < 8:
-        raise ValueError("too few samples on the flat parts of the grating to estimate the noise")
-    sigma = robust_sigma(residual)
-    if threshold_m is None:
-        threshold = max(threshold_sigmas(z.size, false_alarm_probability) * sigma, min_threshold_m)
-    else:
-        threshold = float(threshold_m)
+    step_travel = float(np.median(np.abs(np.diff(x))))
+    flag = (tolerance, threshold_m, false_alarm_probability, min_threshold_m, step_travel)
+    gap, out, sigma, threshold = _flag(reference, x, z, *flag)
+    if fitted and out.any():
+        # the surface is what the tip touches: refit on the in-contact samples and look again
+        in_contact = ~_dilate(out, 2)
+        reference = fit_reference(x[in_contact], z[in_contact], spec, pitch_guess_m=reference.pitch)
+        gap, out, sigma, threshold = _flag(reference, x, z, *flag)
+    runs = runs_of_true(out)
 
-    # hysteresis: runs above half the threshold that reach the threshold somewhere
-    candidate = gap > 0.5 * threshold
-    out = np.zeros(z.size, dtype=bool)
-    runs = [(a, b) for a, b in runs_of_true(candidate) if np.any(gap[a:b] > threshold)]
-    for a, b in runs:
-        out[a:b] = True
-
-    ends_s, _, kinds = _edge_context(reference, x, direction)
+    met = tip_edges(reference, x, direction)
     travel = direction * x
     # pooled test: mean height above the surface just after every falling edge
-    step_travel = float(np.median(np.abs(np.diff(x))))
     window = max(step_travel, POST_FALL_WINDOW_MIN_M)
-    fall_ends = ends_s[[k == "fall" for k in kinds]] if kinds else np.empty(0)
+    fall_ends = met.ends[[k == "fall" for k in met.kinds]] if met.kinds else np.empty(0)
     after = np.zeros(z.size, dtype=bool)
     for end in fall_ends:
         after |= (travel >= end + tolerance) & (travel < end + tolerance + window)
@@ -204,8 +250,12 @@ def detect_contact_loss(
     intervals = []
     for a, b in runs:
         s0 = travel[a]
-        j = int(np.searchsorted(ends_s, s0, side="right")) - 1
-        kind, since = ("none", float("nan")) if j < 0 else (kinds[j], float(s0 - ends_s[j]))
+        # the last edge the tip had started over (a flight may begin on the edge itself)
+        j = int(np.searchsorted(met.starts, s0, side="right")) - 1
+        if j < 0:
+            kind, since = "none", float("nan")
+        else:
+            kind, since = met.kinds[j], float(s0 - met.ends[j])
         intervals.append(
             ContactLossInterval(
                 start_index=int(kept[a]),

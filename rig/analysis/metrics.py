@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from rig.analysis._checks import finite_samples, oriented
-from rig.analysis.contact import ContactLossReport, _edge_context, detect_contact_loss
+from rig.analysis.contact import ContactLossReport, detect_contact_loss, tip_edges
 from rig.analysis.grating_profile import PAPER_GRATING, GratingReference, GratingSpec, fit_reference
 from rig.analysis.steps import Pitch, StepHeight, measure_pitch, measure_step_height
 
@@ -148,11 +148,8 @@ def settling_after_edges(
     t, x, e = (np.asarray(a, dtype=float) for a in (time_s, stage_x_m, error_m))
     direction = oriented(x)
     travel = direction * x
-    ends, order, kinds = _edge_context(reference, x, direction)
-    edges = reference.edges(float(x.min()) - reference.pitch, float(x.max()) + reference.pitch)
-    starts = np.array([e.x_start_m if direction > 0 else -e.x_end_m for e in edges], dtype=float)[
-        order
-    ]
+    met = tip_edges(reference, x, direction)
+    ends, starts, kinds = met.ends, met.starts, met.kinds
     out = []
     s_min, s_max = float(travel.min()), float(travel.max())
     for k in range(ends.size - 1):
