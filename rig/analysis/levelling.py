@@ -2,7 +2,8 @@
 
 * `level_lines`: each row minus its own polynomial (order 0 or 1) in the column index,
   fitted robustly: on the lower level of a two-level sample (`on="lower"`, the grating's
-  trench, the default) or on all pixels (`on="all"`), with iterative 3-sigma rejection.
+  trench, the default; a row with no two levels standing out of its noise is fitted as
+  one level) or on all pixels (`on="all"`), with iterative 3-sigma rejection.
   Removes the line-to-line offsets (and slopes) a slow scan drifts by.
 * `level_plane`: the image minus its least-squares plane a + b*col + c*row, over the
   finite pixels outside an optional mask (True = excluded from the fit).
@@ -81,8 +82,9 @@ def _fit_row(cols: np.ndarray, z: np.ndarray, order: int, on: str) -> np.ndarray
     coef = np.polyfit(cols, z, order)
     for _ in range(10):
         residual = z - np.polyval(coef, cols)
-        if on == "lower":
-            low, high = np.percentile(residual[use], [5.0, 95.0])
+        low, high = np.percentile(residual, [5.0, 95.0])  # levels of the whole row
+        noise = robust_sigma(np.diff(residual)) / np.sqrt(2.0)
+        if on == "lower" and high - low > 10.0 * noise:  # two levels stand out of the noise
             new_use = residual < low + 0.5 * (high - low)  # the lower level
             sigma = robust_sigma(residual[new_use])
             centre = np.median(residual[new_use])
