@@ -4,10 +4,15 @@ This is the only place in rig/ that knows about sim_backends: the rest of the ri
 the device interfaces only. Backends:
 
 * "sim": the fast in-process simulated DAQ and PWM on one simulated world (default);
-* "nidaqmx": the real NI-DAQmx driver (local, or remote via [daq] grpc_address);
-* "nidaqmx-sim": the real nidaqmx driver against the simulated USB-6361 gRPC server;
-* "pwm-board-sim": the simulated DAQ with the compressor on the serial PWM board
-  driver, talking to a simulated board on a pseudo-terminal.
+* "nidaqmx": the real NI-DAQmx driver, local or remote through [daq] grpc_address, with
+  the compressor on the DAQ's counter output or on the serial PWM board;
+* "nidaqmx-sim": the same nidaqmx drivers against the simulated USB-6361 served over the
+  NI gRPC Device Server protocol on loopback (started and stopped with the rig);
+* "pwm-board-sim": the in-process simulated DAQ, with the compressor on the serial PWM
+  board driver talking to a simulated board on a pseudo-terminal.
+
+Devices are closed in reverse order of opening, so the pump goes off before the DAQ
+stops and before any server behind them goes away.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 from drivers.compressor import Compressor
+from drivers.errors import DeviceError
 from drivers.interfaces import AnalogInputStream, PwmOutput
 from rig.config import RigConfig
 from rig.errors import UsageError
@@ -48,29 +54,137 @@ def _compressor(config: RigConfig, pwm: PwmOutput) -> Compressor:
 @contextlib.contextmanager
 def assemble(config: RigConfig, backend: str, seed: int) -> Iterator[AssembledRig]:
     """Open every device of the rig; on leaving, every device is closed (pump off first)."""
+    builders = {
+        "sim": _assemble_sim,
+        "nidaqmx": _assemble_nidaqmx,
+        "nidaqmx-sim": _assemble_nidaqmx_sim,
+        "pwm-board-sim": _assemble_pwm_board_sim,
+    }
+    if backend not in builders:
+        raise UsageError(f"unknown backend {backend!r}; use one of {', '.join(builders)}")
     with contextlib.ExitStack() as stack:
-        if backend == "sim":
-            rig = _assemble_sim(config, seed)
-        else:
-            raise UsageError(
-                f"backend {backend!r} is not available in this build; use --backend sim"
-            )
-        stack.callback(rig.daq.close)
-        stack.callback(rig.compressor.close)  # runs first: LIFO
-        yield rig
+        yield builders[backend](config, seed, stack)
 
 
-def _assemble_sim(config: RigConfig, seed: int) -> AssembledRig:
+def _assemble_sim(config: RigConfig, seed: int, stack: contextlib.ExitStack) -> AssembledRig:
     from sim_backends.sim_daq import SimulatedAnalogInput, SimulatedPwm
     from sim_backends.world import SimWorld
 
     world = SimWorld(world_parameters(config), seed=seed)
     daq = SimulatedAnalogInput(world, config.channels, pace=config.sim_pace)
+    stack.callback(daq.close)
     pwm = SimulatedPwm(world, frequency_hz=config["compressor"]["pwm_frequency"])
+    compressor = _compressor(config, pwm)
+    stack.callback(compressor.close)
     return AssembledRig(
-        backend="sim",
-        daq=daq,
-        compressor=_compressor(config, pwm),
-        world=world,
-        description={"daq": "in-process simulated USB-6361", "pwm": "simulated counter PWM"},
+        "sim",
+        daq,
+        compressor,
+        world,
+        {"daq": "in-process simulated USB-6361", "pwm": "simulated counter PWM"},
+    )
+
+
+def _nidaq_devices(config: RigConfig, grpc_address: str | None, stack: contextlib.ExitStack):
+    """The NI-DAQmx session and AI stream; the session closes after every task on it."""
+    from drivers.nidaq import NidaqAnalogInput, NidaqSession
+
+    try:
+        session = NidaqSession(config["daq"]["device"], grpc_address)
+    except ValueError as exc:
+        raise UsageError(f"[daq] {exc}") from None
+    stack.callback(session.close)
+    daq = NidaqAnalogInput(session, config.channels, sample_rate_hz=config["daq"]["sample_rate"])
+    stack.callback(daq.close)
+    return session, daq
+
+
+def _counter_pwm(config: RigConfig, session, stack: contextlib.ExitStack) -> PwmOutput:
+    from drivers.nidaq import NidaqCounterPwm
+
+    pwm = NidaqCounterPwm(
+        session,
+        counter=config["compressor"]["counter"],
+        frequency_hz=config["compressor"]["pwm_frequency"],
+        watchdog_timeout_s=config["safety"]["watchdog_timeout"],
+    )
+    return pwm
+
+
+def _serial_board(config: RigConfig, port: str, stack: contextlib.ExitStack) -> PwmOutput:
+    from drivers.pwm_board import SerialPwmBoard
+
+    board = SerialPwmBoard(port)
+    board.open()
+    stack.callback(board.close)
+    return board
+
+
+def _assemble_nidaqmx(config: RigConfig, seed: int, stack: contextlib.ExitStack) -> AssembledRig:
+    grpc_address = config["daq"]["grpc_address"] or None
+    session, daq = _nidaq_devices(config, grpc_address, stack)
+    if config["compressor"]["pwm"] == "serial-board":
+        pwm = _serial_board(config, config["compressor"]["serial_port"], stack)
+    else:
+        pwm = _counter_pwm(config, session, stack)
+    compressor = _compressor(config, pwm)
+    stack.callback(compressor.close)
+    where = f"NI gRPC Device Server at {grpc_address}" if grpc_address else "local NI-DAQmx"
+    return AssembledRig("nidaqmx", daq, compressor, None, {"daq": f"USB-6361 via {where}"})
+
+
+def _assemble_nidaqmx_sim(
+    config: RigConfig, seed: int, stack: contextlib.ExitStack
+) -> AssembledRig:
+    from sim_backends.nidaqmx_grpc import Wiring, running_simulated_daq
+    from sim_backends.world import SimWorld
+
+    world = SimWorld(world_parameters(config), seed=seed)
+    wiring = Wiring(
+        analog_inputs={c.physical_channel: c.name for c in config.channels},
+        compressor_counter=_full_counter_name(config),
+    )
+    pace = "realtime" if config.sim_pace else "fast"
+    server = stack.enter_context(running_simulated_daq(world, pace=pace, wiring=wiring))
+    session, daq = _nidaq_devices(config, server.address, stack)
+    pwm = _counter_pwm(config, session, stack)
+    compressor = _compressor(config, pwm)
+    stack.callback(compressor.close)
+    return AssembledRig(
+        "nidaqmx-sim",
+        daq,
+        compressor,
+        world,
+        {"daq": f"nidaqmx over gRPC to the simulated USB-6361 at {server.address}"},
+    )
+
+
+def _full_counter_name(config: RigConfig) -> str:
+    counter = config["compressor"]["counter"]
+    return counter if "/" in counter else f"{config['daq']['device']}/{counter}"
+
+
+def _assemble_pwm_board_sim(
+    config: RigConfig, seed: int, stack: contextlib.ExitStack
+) -> AssembledRig:
+    from sim_backends.pwm_board_sim import PwmBoardSim
+    from sim_backends.sim_daq import SimulatedAnalogInput
+    from sim_backends.world import SimWorld
+
+    world = SimWorld(world_parameters(config), seed=seed)
+    daq = SimulatedAnalogInput(world, config.channels, pace=config.sim_pace)
+    stack.callback(daq.close)
+    try:
+        tty = stack.enter_context(PwmBoardSim(world.set_compressor_duty))
+    except (OSError, RuntimeError) as exc:
+        raise DeviceError(f"simulated PWM board: {exc}") from exc
+    pwm = _serial_board(config, tty, stack)
+    compressor = _compressor(config, pwm)
+    stack.callback(compressor.close)
+    return AssembledRig(
+        "pwm-board-sim",
+        daq,
+        compressor,
+        world,
+        {"daq": "in-process simulated USB-6361", "pwm": f"serial PWM board (simulated) on {tty}"},
     )

@@ -77,6 +77,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "max_settle": Key(float, "s", 0.1, 600.0),
         "zero_time": Key(float, "s", 0.01, 10.0),
     },
+    "stage": {
+        "library_path": Key(str, default=""),
+        "serial_number": Key(float, None, 0.0, 1e9, default=0.0),
+        "park_z": Key(float, "um", 0.0, 1000.0, default="0um"),
+    },
     "safety": {
         "max_pressure": Key(float, "kPa", 0.5, 50.0),
         "watchdog_timeout": Key(float, "s", 0.05, 60.0),

@@ -7,6 +7,7 @@ import pytest
 
 from rig.parameters import parse_all
 from rig.protocols import pressure_sweep
+from rig.run_session import RunSpec, run_procedure
 from rig.safety import LoopWatchdog
 from rig.sweep_run import run_sweep
 from tests.conftest import sim_config
@@ -44,23 +45,22 @@ def test_fault_fails_the_run_and_keeps_the_data(tmp_path, fault_line, words):
 def test_overpressure_trips_before_the_sensor_range_and_pump_ends_off(tmp_path):
     config = sim_config(**{FAULTS_HEADER: FAULTS_HEADER + 'pump_stuck_on_at = "3s"\n'})
     values = parse_all(pressure_sweep.PARAMETERS, {"stop": "10kPa", "dwell": "0.5s"})
-    from rig import assembly
-
+    sweep = pressure_sweep.plan(values, config["sweep"], config["safety"]["max_pressure"])
     worlds = []
-    original = assembly._assemble_sim
 
-    def capture(config, seed):
-        rig = original(config, seed)
-        worlds.append(rig.world)
-        return rig
+    def body(context):
+        worlds.append(context.rig.world)
+        pressure_sweep.run(context.loop, sweep)
 
-    assembly._assemble_sim = capture
-    try:
-        outcome = run_sweep(config, values, tmp_path / "run.h5")
-    finally:
-        assembly._assemble_sim = original
+    spec = RunSpec(
+        "pressure-sweep",
+        needed_calibration=("pressure-sensor", "deflection"),
+        tables={"steps": pressure_sweep.STEP_COLUMNS},
+    )
+    outcome = run_procedure(config, spec, tmp_path / "run.h5", body)
     assert "overpressure" in outcome.error and "25 kPa limit" in outcome.error
     assert worlds[0].commanded_duty_fraction == 0.0  # the shutdown switched the pump off
+    assert worlds[0].line_pressure_pa < 50e3  # tripped long before the sensor's range
 
 
 def test_step_that_cannot_settle_fails_loudly(tmp_path):

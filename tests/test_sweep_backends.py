@@ -1,0 +1,65 @@
+"""The sweep through the real driver code paths agrees with the in-process simulation."""
+
+import sys
+
+import numpy as np
+import pytest
+
+from rig.config import load_config
+from rig.parameters import parse_all
+from rig.protocols import pressure_sweep
+from rig.sweep_run import run_sweep
+from tests.conftest import run_rig
+
+VALUES = {"stop": "6kPa", "dwell": "0.5s"}
+
+
+def sweep(tmp_path, backend, seed=11):
+    values = parse_all(pressure_sweep.PARAMETERS, VALUES)
+    outcome = run_sweep(
+        load_config(), values, tmp_path / f"{backend}.h5", seed=seed, backend=backend
+    )
+    assert outcome.status == "complete", outcome.error
+    return outcome.result
+
+
+def column(steps, name):
+    return np.array([s[name] for s in steps])
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    return sweep(tmp_path_factory.mktemp("sim"), "sim")
+
+
+def test_nidaqmx_sim_backend_gives_the_same_sweep(tmp_path, reference):
+    # the simulated gRPC device feeds the same world with the same seed: identical data
+    steps = sweep(tmp_path, "nidaqmx-sim")
+    for name in ("mean_pressure_kpa", "mean_displacement_um", "std_pressure_kpa"):
+        assert column(steps, name) == pytest.approx(column(reference, name), abs=1e-9), name
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="the simulated board needs a POSIX pty")
+def test_pwm_board_sim_backend_agrees_within_noise(tmp_path, reference):
+    # the board takes duty with 4 decimals, so the loop differs slightly; the regulated
+    # means agree to well inside the ±0.1 kPa the sweep promises
+    steps = sweep(tmp_path, "pwm-board-sim")
+    assert (
+        np.abs(column(steps, "mean_pressure_kpa") - column(reference, "mean_pressure_kpa"))[
+            1:
+        ].max()
+        < 0.01
+    )
+    assert (
+        np.abs(
+            column(steps, "mean_displacement_um") - column(reference, "mean_displacement_um")
+        ).max()
+        < 0.01
+    )
+
+
+def test_real_nidaqmx_without_the_driver_says_how_to_run_simulated(tmp_path):
+    done = run_rig("sweep", "--backend", "nidaqmx", "--out", str(tmp_path), "--stop", "2kPa")
+    assert done.returncode == 1
+    assert "NI-DAQmx is not installed" in done.stderr and "nidaqmx-sim" in done.stderr
+    assert "Traceback" not in done.stderr
