@@ -76,6 +76,8 @@ class SimWorld:
     def _buffers(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         buffers = self._scratch.get(n)
         if buffers is None:
+            if len(self._scratch) >= 8:  # callers use a few block sizes; never grow unbounded
+                self._scratch.clear()
             buffers = (np.empty((4, n)), np.empty((3, n), dtype=np.float32))
             self._scratch[n] = buffers
         return buffers

@@ -170,8 +170,12 @@ def test_watchdog_forces_the_pwm_line_low_when_the_loop_stalls(nidaq_session, si
     forced_at_s, duty = sim_server.daq.duty_history[-1]
     assert duty == 0.0
     assert forced_at_s == pytest.approx(kicked_at_s + 0.05, abs=1 / world.sample_rate_hz)
-    with pytest.raises(DeviceTimeoutError, match="-200678"):  # writes fail until cleared
+    # writes fail until cleared: the same duty is not re-sent (it is within one counter
+    # tick of the last), so the refusal comes from the kick (-200644) rather than the write
+    with pytest.raises(DeviceTimeoutError, match="-200678|-200644"):
         pwm.set_duty(0.8)
+    with pytest.raises(DeviceTimeoutError, match="-200678"):
+        pwm.set_duty(0.5)
     assert world.commanded_duty_fraction == 0.0
     pwm.close()
     stream.close()

@@ -54,6 +54,8 @@ class NidaqCounterPwm:
         self._timeout_s = write_timeout_s
         tick_fraction = _MIN_PHASE_TICKS * self._frequency_hz / TIMEBASE_HZ
         self._duty_range = (tick_fraction, 1.0 - tick_fraction)
+        self._period_ticks = TIMEBASE_HZ / self._frequency_hz
+        self._written_ticks: int | None = None
         self._task = session.new_task("compressor PWM")
         try:
             with daq_errors(f"{self._where}: configuring"):
@@ -112,15 +114,22 @@ class NidaqCounterPwm:
             if duty == 0.0:
                 self._stop_generating()
             elif self._generating:
-                with daq_errors(f"{self._where}: changing duty"):
-                    self._writer.write_one_sample_pulse_frequency(
-                        self._frequency_hz, self._hardware_duty(duty), timeout=self._timeout_s
-                    )
+                # The counter makes whole timebase ticks (10 ns, 1/5000 of a 20 kHz period):
+                # a change smaller than a tick would leave the output as it is, so the
+                # loop's every-iteration writes cost a round trip only when the line changes.
+                ticks = round(self._hardware_duty(duty) * self._period_ticks)
+                if ticks != self._written_ticks:
+                    with daq_errors(f"{self._where}: changing duty"):
+                        self._writer.write_one_sample_pulse_frequency(
+                            self._frequency_hz, self._hardware_duty(duty), timeout=self._timeout_s
+                        )
+                    self._written_ticks = ticks
             else:
                 with daq_errors(f"{self._where}: starting at duty {duty:g}"):
                     self._channel.co_pulse_duty_cyc = self._hardware_duty(duty)
                     self._task.start()
                 self._generating = True
+                self._written_ticks = round(self._hardware_duty(duty) * self._period_ticks)
             self._duty = duty
             if self.watchdog is not None:
                 self.watchdog.kick()
