@@ -158,6 +158,18 @@ class Stage(Protocol):
         controller (not by a loop of small moves on the host). Blocks until the line is done."""
         ...
 
+    def start_line_scan(
+        self, axis: str, start_um: float, stop_um: float, speed_um_s: float
+    ) -> LineScanPlan:
+        """Begin a constant-speed line from `start_um` (where the stage must already be) and
+        return at once: the line runs on the controller's clock while the caller acquires.
+        `wait_line_scan` then returns its result."""
+        ...
+
+    def wait_line_scan(self) -> LineScanResult:
+        """Block until the line begun by `start_line_scan` is done; its result."""
+        ...
+
     def park(self) -> None:
         """Move to the safe parking position (the middle of X and Y, Z retracted)."""
         ...

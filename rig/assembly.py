@@ -23,8 +23,8 @@ from dataclasses import dataclass, field
 
 from drivers.compressor import Compressor
 from drivers.errors import DeviceError
-from drivers.interfaces import AnalogInputStream, PwmOutput
-from rig.config import RigConfig
+from drivers.interfaces import AnalogInputStream, PwmOutput, Stage
+from rig.config import CHANNEL_NAMES, RigConfig
 from rig.errors import UsageError
 
 
@@ -36,6 +36,8 @@ class AssembledRig:
     world: object | None = None
     """The simulated world, when there is one (for tests and provenance)."""
     description: dict = field(default_factory=dict)
+    stage: Stage | None = None
+    """Opened only for runs that move the sample."""
 
 
 def world_parameters(config: RigConfig):
@@ -52,8 +54,18 @@ def _compressor(config: RigConfig, pwm: PwmOutput) -> Compressor:
 
 
 @contextlib.contextmanager
-def assemble(config: RigConfig, backend: str, seed: int) -> Iterator[AssembledRig]:
-    """Open every device of the rig; on leaving, every device is closed (pump off first)."""
+def assemble(
+    config: RigConfig,
+    backend: str,
+    seed: int,
+    *,
+    channels: tuple[str, ...] = CHANNEL_NAMES,
+    with_stage: bool = False,
+) -> Iterator[AssembledRig]:
+    """Open the devices a run needs; on leaving, every one is closed (pump off first).
+
+    `channels`: the analog inputs to acquire (by config name); `with_stage`: open the
+    stage too (it is parked before it is released)."""
     builders = {
         "sim": _assemble_sim,
         "nidaqmx": _assemble_nidaqmx,
@@ -62,16 +74,50 @@ def assemble(config: RigConfig, backend: str, seed: int) -> Iterator[AssembledRi
     }
     if backend not in builders:
         raise UsageError(f"unknown backend {backend!r}; use one of {', '.join(builders)}")
+    wanted = config.channels_named(channels)
     with contextlib.ExitStack() as stack:
-        yield builders[backend](config, seed, stack)
+        rig = builders[backend](config, seed, stack, wanted)
+        if with_stage:
+            rig.stage = _open_stage(config, backend, rig, stack)
+        yield rig
 
 
-def _assemble_sim(config: RigConfig, seed: int, stack: contextlib.ExitStack) -> AssembledRig:
+def _open_stage(config: RigConfig, backend: str, rig: AssembledRig, stack) -> Stage:
+    park_z_um = config["stage"]["park_z"]
+    if rig.world is not None:
+        from sim_backends.world_stage_device import WorldStageDevice
+
+        stage = WorldStageDevice(rig.world, park_z_um=park_z_um)
+    else:
+        from drivers.madlib import MadlibStage
+
+        s = config["stage"]
+        stage = MadlibStage(
+            library_path=s["library_path"] or None,
+            serial_number=int(s["serial_number"]) or None,
+            park_z_um=park_z_um,
+        )
+        stage.open()
+    stack.callback(stage.close)
+    stack.callback(_park_quietly, stage)  # runs before close: LIFO
+    return stage
+
+
+def _park_quietly(stage: Stage) -> None:
+    try:
+        stage.park()
+    except Exception:  # parking is best effort on the way out; the handle is still released
+        pass
+
+
+def _assemble_sim(
+    config: RigConfig, seed: int, stack: contextlib.ExitStack, channels
+) -> AssembledRig:
     from sim_backends.sim_daq import SimulatedAnalogInput, SimulatedPwm
     from sim_backends.world import SimWorld
 
     world = SimWorld(world_parameters(config), seed=seed)
-    daq = SimulatedAnalogInput(world, config.channels, pace=config.sim_pace)
+    daq = SimulatedAnalogInput(world, channels, pace=config.sim_pace)
     stack.callback(daq.close)
     pwm = SimulatedPwm(world, frequency_hz=config["compressor"]["pwm_frequency"])
     compressor = _compressor(config, pwm)
@@ -85,7 +131,7 @@ def _assemble_sim(config: RigConfig, seed: int, stack: contextlib.ExitStack) -> 
     )
 
 
-def _nidaq_devices(config: RigConfig, grpc_address: str | None, stack: contextlib.ExitStack):
+def _nidaq_devices(config: RigConfig, grpc_address: str | None, stack, channels):
     """The NI-DAQmx session and AI stream; the session closes after every task on it."""
     from drivers.nidaq import NidaqAnalogInput, NidaqSession
 
@@ -94,7 +140,7 @@ def _nidaq_devices(config: RigConfig, grpc_address: str | None, stack: contextli
     except ValueError as exc:
         raise UsageError(f"[daq] {exc}") from None
     stack.callback(session.close)
-    daq = NidaqAnalogInput(session, config.channels, sample_rate_hz=config["daq"]["sample_rate"])
+    daq = NidaqAnalogInput(session, channels, sample_rate_hz=config["daq"]["sample_rate"])
     stack.callback(daq.close)
     return session, daq
 
@@ -120,9 +166,9 @@ def _serial_board(config: RigConfig, port: str, stack: contextlib.ExitStack) -> 
     return board
 
 
-def _assemble_nidaqmx(config: RigConfig, seed: int, stack: contextlib.ExitStack) -> AssembledRig:
+def _assemble_nidaqmx(config: RigConfig, seed: int, stack, channels) -> AssembledRig:
     grpc_address = config["daq"]["grpc_address"] or None
-    session, daq = _nidaq_devices(config, grpc_address, stack)
+    session, daq = _nidaq_devices(config, grpc_address, stack, channels)
     if config["compressor"]["pwm"] == "serial-board":
         pwm = _serial_board(config, config["compressor"]["serial_port"], stack)
     else:
@@ -133,20 +179,18 @@ def _assemble_nidaqmx(config: RigConfig, seed: int, stack: contextlib.ExitStack)
     return AssembledRig("nidaqmx", daq, compressor, None, {"daq": f"USB-6361 via {where}"})
 
 
-def _assemble_nidaqmx_sim(
-    config: RigConfig, seed: int, stack: contextlib.ExitStack
-) -> AssembledRig:
+def _assemble_nidaqmx_sim(config: RigConfig, seed: int, stack, channels) -> AssembledRig:
     from sim_backends.nidaqmx_grpc import Wiring, running_simulated_daq
     from sim_backends.world import SimWorld
 
     world = SimWorld(world_parameters(config), seed=seed)
     wiring = Wiring(
-        analog_inputs={c.physical_channel: c.name for c in config.channels},
+        analog_inputs={c.physical_channel: c.name for c in channels},
         compressor_counter=_full_counter_name(config),
     )
     pace = "realtime" if config.sim_pace else "fast"
     server = stack.enter_context(running_simulated_daq(world, pace=pace, wiring=wiring))
-    session, daq = _nidaq_devices(config, server.address, stack)
+    session, daq = _nidaq_devices(config, server.address, stack, channels)
     pwm = _counter_pwm(config, session, stack)
     compressor = _compressor(config, pwm)
     stack.callback(compressor.close)
@@ -164,15 +208,13 @@ def _full_counter_name(config: RigConfig) -> str:
     return counter if "/" in counter else f"{config['daq']['device']}/{counter}"
 
 
-def _assemble_pwm_board_sim(
-    config: RigConfig, seed: int, stack: contextlib.ExitStack
-) -> AssembledRig:
+def _assemble_pwm_board_sim(config: RigConfig, seed: int, stack, channels) -> AssembledRig:
     from sim_backends.pwm_board_sim import PwmBoardSim
     from sim_backends.sim_daq import SimulatedAnalogInput
     from sim_backends.world import SimWorld
 
     world = SimWorld(world_parameters(config), seed=seed)
-    daq = SimulatedAnalogInput(world, config.channels, pace=config.sim_pace)
+    daq = SimulatedAnalogInput(world, channels, pace=config.sim_pace)
     stack.callback(daq.close)
     try:
         tty = stack.enter_context(PwmBoardSim(world.set_compressor_duty))

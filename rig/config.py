@@ -22,6 +22,9 @@ from rig.units import to_unit
 REQUIRED = object()
 BACKENDS = ("sim", "nidaqmx", "nidaqmx-sim", "pwm-board-sim")
 CHANNEL_NAMES = ("pressure_sensor_output", "sensor_supply", "deflection_signal")
+"""The channels every run acquires."""
+OPTIONAL_CHANNEL_NAMES = ("stage_x_signal", "stage_y_signal", "stage_z_signal")
+"""The stage controller's sensor monitor outputs: acquired by scans, where wired."""
 
 
 @dataclass(frozen=True)
@@ -119,6 +122,17 @@ class RigConfig:
 
     def __getitem__(self, section: str) -> dict[str, Any]:
         return self.values[section]
+
+    def channels_named(self, names: tuple[str, ...]) -> tuple[AnalogChannel, ...]:
+        """The wired channels among `names`, in that order (UsageError for one not wired)."""
+        by_name = {c.name: c for c in self.channels}
+        missing = [n for n in names if n not in by_name]
+        if missing:
+            raise UsageError(
+                f"config {self.source}: this run needs [daq.channels.{missing[0]}], which is "
+                "not wired in the config"
+            )
+        return tuple(by_name[n] for n in names)
 
     @property
     def block_samples(self) -> int:
@@ -261,13 +275,14 @@ def _read_channels(daq: dict, problems: list[str]) -> tuple[AnalogChannel, ...]:
         problems.append("missing section [daq.channels]")
         return ()
     channels = []
+    known = CHANNEL_NAMES + OPTIONAL_CHANNEL_NAMES
     for name in given:
-        if name not in CHANNEL_NAMES:
-            problems.append(
-                f"unknown channel [daq.channels.{name}] (known: {', '.join(CHANNEL_NAMES)})"
-            )
-    for name in CHANNEL_NAMES:
+        if name not in known:
+            problems.append(f"unknown channel [daq.channels.{name}] (known: {', '.join(known)})")
+    for name in known:
         table = given.get(name)
+        if table is None and name in OPTIONAL_CHANNEL_NAMES:
+            continue
         if not isinstance(table, dict):
             problems.append(f"missing section [daq.channels.{name}]")
             continue
@@ -319,5 +334,5 @@ def _cross_checks(values, channels, problems) -> None:
     if aggregate > 1.0e6:
         problems.append(
             f"[daq] sample_rate x {len(channels)} channels = {aggregate:g} S/s exceeds the "
-            "USB-6361's 1 MS/s aggregate"
+            "USB-6361's 1 MS/s aggregate (a scan acquires every wired channel)"
         )

@@ -25,7 +25,7 @@ from drivers.optical_pickup import OpticalPickupReadout
 from drivers.usb6361_spec import ai_code_width_v, ai_range_for
 from rig.assembly import AssembledRig, assemble
 from rig.calibration_check import CalibrationUse, select_records
-from rig.config import RigConfig
+from rig.config import CHANNEL_NAMES, RigConfig
 from rig.control_loop import CONTROL_TABLE, PressureLoop
 from rig.errors import Aborted, RunFailed, UsageError
 from rig.pid import Pid, PidGains
@@ -63,6 +63,9 @@ class RunSpec:
     plots: Sequence[PlotSpec] = (PRESSURE_TRACE,)
     default_plot: str = "pressure_trace"
     attrs: dict[str, Any] = field(default_factory=dict)
+    channels: tuple[str, ...] = CHANNEL_NAMES
+    """Analog inputs to acquire and store, by config name."""
+    with_stage: bool = False
 
 
 @dataclass
@@ -177,7 +180,7 @@ def run_procedure(
     sensor, pickup = sensor_and_pickup(use)
     path = output_path(out, spec.protocol)
     raw_channels = []
-    for c in config.channels:
+    for c in config.channels_named(spec.channels):
         half = ai_range_for(c.min_v, c.max_v)
         raw_channels.append(RawChannel(c.name, c.physical_channel, half, ai_code_width_v(half)))
     run_file = RunFileWriter(
@@ -209,7 +212,9 @@ def run_procedure(
     final_attrs: dict[str, Any] = {}
     with termination_as_abort():
         try:
-            with assemble(config, backend, seed) as rig:
+            with assemble(
+                config, backend, seed, channels=spec.channels, with_stage=spec.with_stage
+            ) as rig:
                 run_file.create()
                 watchdog = LoopWatchdog(config["safety"]["watchdog_timeout"], rig.compressor.off)
                 loop = PressureLoop(

@@ -1,7 +1,8 @@
 """The simulated world of the rig, stepped only by the DAQ sample clock.
 
 One object holds every piece of physics the rig's sensors see: the compressor and line,
-the MPXV5050GP and its supply, the lever under the air stream, and the optical pickup.
+the MPXV5050GP and its supply, the Nano-M350 and the sample on it, the tip under the air
+stream (free, or on the sample through the paper's dynamic model), and the optical pickup.
 Nothing here knows about wall time: `advance` moves the world on by exactly the number of
 samples asked for, and the same seed gives the same samples bit for bit.
 
@@ -21,9 +22,21 @@ from sim_backends.lever_quasistatic import QuasiStaticLever, QuasiStaticLeverPar
 from sim_backends.optical_pickup import OpticalPickup, OpticalPickupParameters
 from sim_backends.pneumatics import PneumaticLine, PneumaticParameters
 from sim_backends.pressure_sensor import PressureSensorParameters, SimulatedPressureSensor
+from sim_backends.sample import GlassSample, GratingSample
+from sim_backends.tip import Tip, TipParameters
+from sim_backends.world_stage import WorldStage, WorldStageParameters
 
-SIGNALS = ("pressure_sensor_output", "sensor_supply", "deflection_signal")
-"""What the world can be asked to produce, in volts at the DAQ terminals."""
+SIGNALS = (
+    "pressure_sensor_output",
+    "sensor_supply",
+    "deflection_signal",
+    "stage_x_signal",
+    "stage_y_signal",
+    "stage_z_signal",
+)
+"""What the world can be asked to produce, in volts at the DAQ terminals. The stage
+signals are the Nano-Drive's sensor monitor outputs, 0..10 V over each axis's range."""
+STAGE_MONITOR_FULL_SCALE_V = 10.0
 
 
 @dataclass(frozen=True)
@@ -33,6 +46,12 @@ class WorldParameters:
     pressure_sensor: PressureSensorParameters = field(default_factory=PressureSensorParameters)
     lever: QuasiStaticLeverParameters = field(default_factory=QuasiStaticLeverParameters)
     pickup: OpticalPickupParameters = field(default_factory=OpticalPickupParameters)
+    stage: WorldStageParameters = field(default_factory=WorldStageParameters)
+    sample: GratingSample | GlassSample = field(default_factory=GratingSample)
+    surface_below_tip_at_z0_m: float = 8.0e-6
+    """With the stage's Z at 0 the sample's trench floor is this far below the free tip
+    (the pressure sweep's "glass a few micrometres under the probe")."""
+    tip: TipParameters = field(default_factory=TipParameters)
     faults: FaultScript = field(default_factory=FaultScript)
 
 
@@ -46,6 +65,9 @@ class SimWorld:
             self.params.pressure_sensor, self.sample_rate_hz
         )
         self.lever = QuasiStaticLever(self.params.lever)
+        self.tip = Tip(self.params.tip, self.lever, 1.0 / self.sample_rate_hz)
+        self.stage = WorldStage(self.params.stage, self.sample_rate_hz)
+        self.sample = self.params.sample
         self.pickup = OpticalPickup(self.params.pickup)
         self.faults = self.params.faults
         self.sample_index = 0
@@ -78,7 +100,7 @@ class SimWorld:
         if buffers is None:
             if len(self._scratch) >= 8:  # callers use a few block sizes; never grow unbounded
                 self._scratch.clear()
-            buffers = (np.empty((4, n)), np.empty((3, n), dtype=np.float32))
+            buffers = (np.empty((8, n)), np.empty((6, n), dtype=np.float32))
             self._scratch[n] = buffers
         return buffers
 
@@ -100,9 +122,11 @@ class SimWorld:
             # one loop period, which is as fine as anything downstream can see it
             self.line.command_duty(1.0)
         physics, noise = self._buffers(n)
-        line_pa, sensed_pa, displacement_m, pickup_v = physics
-        # one draw per block (rows: sensor, supply, pickup); float32 is ample for noise
-        self.rng.standard_normal(out=noise, dtype=np.float32)
+        line_pa, sensed_pa, displacement_m, pickup_v, surface_m = physics[:5]
+        stage_um = physics[5:8]
+        # one draw per block (rows: sensor, supply, pickup, stage x y z); float32 is ample
+        want_stage = any(name.startswith("stage_") for name in signals)
+        self.rng.standard_normal(out=noise[: 6 if want_stage else 3], dtype=np.float32)
         segments = self.line.advance(line_pa)
         self.pressure_sensor.sense(
             segments, self.line.decay_per_sample, self.line.powers, sensed_pa
@@ -111,13 +135,23 @@ class SimWorld:
         sensor_v = sensed_pa  # converted in place: pressure is not needed after this
         self.pressure_sensor.output_v(sensed_pa, supply_v, noise[0], sensor_v)
         self._apply_sensor_faults(sensor_v, supply_v, t0, n)
-        self.lever.downward_displacement_m(line_pa, displacement_m)
+        self.stage.advance(t0, stage_um)
+        surface = self._surface_under_tip(stage_um, surface_m)
+        self.tip.downward_displacement_m(line_pa, surface, displacement_m)
         self.pickup.output_v(displacement_m, noise[2], pickup_v)
         for row, name in enumerate(signals):
             if name == "pressure_sensor_output":
                 out_v[row] = sensor_v
             elif name == "deflection_signal":
                 out_v[row] = pickup_v
+            elif name.startswith("stage_"):
+                row_out = out_v[row]
+                axis = name[len("stage_")]
+                index = "xyz".index(axis)
+                volts_per_um = STAGE_MONITOR_FULL_SCALE_V / self.params.stage.ranges_um[axis]
+                np.multiply(noise[3 + index], self.params.stage.sensor_noise_um, out=row_out)
+                row_out += stage_um[index]
+                row_out *= volts_per_um
             elif name == "sensor_supply":
                 supply_row = out_v[row]
                 np.multiply(
@@ -127,6 +161,29 @@ class SimWorld:
             else:
                 raise KeyError(f"the simulated world has no signal {name!r}; it has {SIGNALS}")
         self.sample_index += n
+
+    def _surface_under_tip(self, stage_um: np.ndarray, out_m: np.ndarray) -> np.ndarray | None:
+        """Sample height under the tip in the model's frame (0: the free tip's rest).
+
+        None when the sample is out of any reach, so the sweep skips the surface entirely.
+        """
+        z_m = self.stage.true_m("z", stage_um[2])
+        top_m = float(z_m.max()) - self.params.surface_below_tip_at_z0_m
+        if top_m + 1e-6 < -self.params.tip.engage_reach_m:  # grating steps are < 1 µm
+            return None
+        x_m = self.stage.true_m("x", stage_um[0])
+        y_m = self.stage.true_m("y", stage_um[1])
+        np.subtract(z_m, self.params.surface_below_tip_at_z0_m, out=out_m)
+        out_m += self.sample.height_m(x_m, y_m)
+        return out_m
+
+    def command_stage(self, axis: str, target_um: float) -> None:
+        """The stage's set-point for one axis from now on (its loop then settles there)."""
+        self.stage.hold(axis, target_um, self.time_s)
+
+    def ramp_stage(self, axis: str, start_um: float, stop_um: float, speed_um_s: float) -> float:
+        """A constant-speed line from now on; returns its duration in seconds."""
+        return self.stage.ramp(axis, start_um, stop_um, speed_um_s, self.time_s)
 
     def _apply_sensor_faults(self, sensor_v: np.ndarray, supply_v: float, t0: float, n: int):
         for fault_time, level in (

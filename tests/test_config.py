@@ -17,6 +17,8 @@ def test_shipped_config_is_valid_and_resolved_in_units():
         "pressure_sensor_output",
         "sensor_supply",
         "deflection_signal",
+        "stage_x_signal",
+        "stage_y_signal",
     ]
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import threading
 from collections.abc import Mapping
 from pathlib import Path
 from types import TracebackType
@@ -59,6 +60,8 @@ class MadlibStage:
         if poll_interval_ms < 1:
             raise ValueError("poll_interval_ms must be at least 1 (MCL_DeviceAttached takes ms)")
         self._library = library
+        self._line_thread: threading.Thread | None = None
+        self._line_outcome: dict[str, object] = {}
         self._library_path = library_path
         self._serial_wanted = serial_number
         self._axes = dict(axes)
@@ -278,11 +281,45 @@ class MadlibStage:
         self._axis_number(axis)
         return plan_line_scan(axis, start_um, stop_um, speed_um_s, self._ranges[axis])
 
+    def start_line_scan(
+        self, axis: str, start_um: float, stop_um: float, speed_um_s: float
+    ) -> LineScanPlan:
+        """The waveform call blocks until the line is done, so it runs on a worker thread
+        (ctypes releases the GIL) while the caller keeps acquiring on the DAQ clock."""
+        plan = self.plan_line_scan(axis, start_um, stop_um, speed_um_s)
+        if self._line_thread is not None:
+            raise DeviceError(f"{self._name}: a line scan is already running")
+        outcome: dict[str, object] = {}
+
+        def run() -> None:
+            try:
+                outcome["result"] = self._run_waveform(plan)
+            except BaseException as exc:  # handed to wait_line_scan, raised there
+                outcome["error"] = exc
+
+        self._line_outcome = outcome
+        self._line_thread = threading.Thread(target=run, name="Madlib line scan", daemon=True)
+        self._line_thread.start()
+        return plan
+
+    def wait_line_scan(self) -> LineScanResult:
+        if self._line_thread is None:
+            raise DeviceError(f"{self._name}: no line scan was started")
+        thread, self._line_thread = self._line_thread, None
+        thread.join()
+        if "error" in self._line_outcome:
+            raise self._line_outcome["error"]  # type: ignore[misc]
+        return self._line_outcome["result"]  # type: ignore[return-value]
+
     def line_scan(
         self, axis: str, start_um: float, stop_um: float, speed_um_s: float
     ) -> LineScanResult:
         plan = self.plan_line_scan(axis, start_um, stop_um, speed_um_s)
         self.move_to(wait=True, **{axis: plan.start_um})
+        return self._run_waveform(plan)
+
+    def _run_waveform(self, plan: LineScanPlan) -> LineScanResult:
+        axis = plan.axis
         lib, h, number = self._library, self._handle, self._axes[axis]
         commanded = np.ascontiguousarray(waveform_um(plan))
         read_points, read_period_ms = read_timing(plan.duration_s)

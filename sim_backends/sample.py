@@ -1,0 +1,49 @@
+"""Samples on the stage: what surface height the tip meets at a lateral position.
+
+* `GratingSample`: the rectangular calibration grating (2 µm pitch, 240 nm steps) as seen
+  through the tip along +X (model-spec.md: the rise takes 170 nm of travel because the
+  tip's flank reaches the plateau late, the fall 20 nm), via the cantilever package's
+  `GratingGeometry`, so the world and the model study share one profile. Lines along X at
+  any Y see the same profile; tilt and offset are settable.
+* `GlassSample`: a flat hard surface (pressure sweeps, force-distance calibrations).
+
+Heights are in metres, up positive, relative to the trench floor at the origin.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sim_backends.cantilever.profile import PAPER_GRATING, GratingGeometry
+
+
+@dataclass(frozen=True)
+class GratingSample:
+    geometry: GratingGeometry = field(default_factory=lambda: PAPER_GRATING)
+    phase_m: float = 0.0
+    """Where the period pattern starts along X (mid-trench at x = phase)."""
+    tilt_x: float = 0.0
+    tilt_y: float = 0.0
+    """Surface slopes (rise over run) along X and Y: a sample not mounted flat."""
+    offset_m: float = 0.0
+
+    def height_m(self, x_m: np.ndarray, y_m: np.ndarray | float) -> np.ndarray:
+        knots_x, knots_z = self.geometry.period_knots_m()
+        local = np.mod(np.asarray(x_m) - self.phase_m, self.geometry.pitch_m)
+        profile = np.interp(local, knots_x, knots_z)
+        return profile + self.tilt_x * x_m + self.tilt_y * y_m + self.offset_m
+
+
+@dataclass(frozen=True)
+class GlassSample:
+    tilt_x: float = 0.0
+    tilt_y: float = 0.0
+    offset_m: float = 0.0
+
+    def height_m(self, x_m: np.ndarray, y_m: np.ndarray | float) -> np.ndarray:
+        return self.tilt_x * np.asarray(x_m) + self.tilt_y * y_m + self.offset_m + 0.0 * x_m
+
+
+SAMPLES = {"grating": GratingSample, "glass": GlassSample}
