@@ -1,0 +1,82 @@
+"""The cantilever dynamic model of the paper (eqs. 1-4, A1-A14, Table 1): the tip physics of
+the simulated world. SI units throughout; lab units only at the command line.
+
+Public API (stable; docs/model.md describes it with the physics):
+
+Parameters (data, one place)
+    CantileverParameters.preset(cantilever: "stiff"|"soft", preset: "paper"|"tuned")
+    params.with_changes(**fields) -> CantileverParameters
+    params.free_tip_stiffness_n_per_m -> float          # 1/(C^-1)_33, free lever
+    params.static_contact_state(surface_height_m=0.0, air_pressure_pa=0.0) -> StaticState
+    params.static_free_state(air_force_n=0.0, *, include_clamping_force=False) -> StaticState
+    params.static_state(surface_height_m, air_pressure_pa=0.0) -> StaticState  # contact rule
+
+Stepping simulator for the world (block by block, continuing between calls)
+    sim = CantileverSimulator(params, surface_height_m=0.0, air_pressure_pa=0.0)
+    eta2_m, in_contact = sim.advance(surface_height_m: np.ndarray,
+                                     effective_air_pressure_pa: float,
+                                     sample_period_s: float)
+
+Batch, for `rig model run` and the figures
+    simulate_exact(params, profile, *, sample_rate_hz, air_pressure_pa=0.0) -> Simulation
+    simulate_reference(...same...) -> Simulation         # solve_ivp cross-check (slow)
+    grating_profile(speed_m_per_s, periods=3) -> PiecewiseLinearProfile
+    compute_metrics(simulation) -> Metrics
+    eigen_summary(params) -> EigenSummary
+"""
+
+from sim_backends.cantilever.assembly import (
+    EigenSummary,
+    damping_matrix,
+    eigen_summary,
+    mass_matrix,
+    modal_basis,
+    stiffness_matrix,
+)
+from sim_backends.cantilever.exact import CantileverSimulator, simulate_exact
+from sim_backends.cantilever.metrics import Metrics, compute_metrics
+from sim_backends.cantilever.parameters import (
+    CANTILEVERS,
+    PRESETS,
+    TABLE_1,
+    CantileverParameters,
+    all_presets,
+)
+from sim_backends.cantilever.profile import (
+    PAPER_GRATING,
+    GratingGeometry,
+    PiecewiseLinearProfile,
+    grating_profile,
+)
+from sim_backends.cantilever.reference import simulate_reference
+from sim_backends.cantilever.simulation import LIFTOFF, TOUCHDOWN, ContactEvents, Simulation
+from sim_backends.cantilever.statics import StaticState, contact_transmission
+
+__all__ = [
+    "CANTILEVERS",
+    "LIFTOFF",
+    "PAPER_GRATING",
+    "PRESETS",
+    "TABLE_1",
+    "TOUCHDOWN",
+    "CantileverParameters",
+    "CantileverSimulator",
+    "ContactEvents",
+    "EigenSummary",
+    "GratingGeometry",
+    "Metrics",
+    "PiecewiseLinearProfile",
+    "Simulation",
+    "StaticState",
+    "all_presets",
+    "compute_metrics",
+    "contact_transmission",
+    "damping_matrix",
+    "eigen_summary",
+    "grating_profile",
+    "mass_matrix",
+    "modal_basis",
+    "simulate_exact",
+    "simulate_reference",
+    "stiffness_matrix",
+]

@@ -1,0 +1,509 @@
+"""The exact stepping kernel (compiled with numba; `.py_func` is the same code, interpreted).
+
+Per contact state the system is linear and time-invariant with B = alpha C, so in the modes
+of (C, A) each coordinate obeys  xi'' + alpha w^2 xi' + w^2 xi = g0 + g1 tau  over a step on
+which delta(t) and the air-force ramp are linear in time. Its solution is closed form:
+
+    xi = a + b tau + e(tau),   b = g1 / w^2,   a = (g0 - alpha g1) / w^2,
+    [e, e'](tau) = exp(M tau) [e, e'](0),   M = [[0, 1], [-w^2, -alpha w^2]],
+
+with exp(M tau) evaluated per 2x2 block from its roots in forms that neither overflow nor
+cancel (damping ratios run from 0 to ~2e4 here; the fast roots reach -1e12 1/s): the root
+pair for strongly overdamped modes, sin/cos for underdamped ones, the power series of
+cosh(d tau) and sinh(d tau)/d near critical damping. No 8x8 matrix exponential is formed.
+
+Contact switches are located inside a step by a bracketing root finder (Illinois) on the
+contact indicator, to `EVENT_TIME_TOLERANCE` of the step, and the step is resumed in the
+other state from the switch. A switch that would open and close inside one step (a brief
+touch, a brief release) is caught by looking for an interior extremum of the indicator when
+its derivative changes sign across the step.
+
+The air force F1(eta1) is the only nonlinearity. Over each step it is taken as the straight
+line between F1 at the step start and F1 at the step end, the end value from a predictor step
+and one corrector step (trapezoidal in the force, second order). Its error is bounded in
+docs/model.md; for the Table 1 levers at <= 60 Pa it is below 1e-15 m.
+
+Conventions of the arrays: state index s = 0 free, 1 in contact. w2[s, j], phi[s, i, j]
+(q = phi xi), tomod[s, j, i] (xi = tomod q). Times are relative to the call's start.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+try:
+    from numba import njit
+except ImportError:  # numba is a dependency; this keeps the pure path importable without it
+
+    def njit(*args, **kwargs):
+        def wrap(func):
+            func.py_func = func
+            return func
+
+        return wrap
+
+
+EVENT_TIME_TOLERANCE = 1e-12  # relative to the step length
+MAX_EVENTS_PER_STEP = 64
+_SERIES_TERMS = 12
+
+
+@njit(cache=True)
+def mode_coefficients(w2, alpha, tau, out):
+    """exp(M tau) of one damped mode: out = (c00, c01, c10, c11)."""
+    beta = alpha * w2
+    mu = -0.5 * beta
+    d2 = mu * mu - w2
+    x = d2 * tau * tau
+    if abs(x) < 1.0:
+        # near critical damping: Ch = sum x^n/(2n)!, S = tau sum x^n/(2n+1)!
+        ch = 1.0
+        s = 1.0
+        term_c = 1.0
+        term_s = 1.0
+        for n in range(1, _SERIES_TERMS):
+            term_c = term_c * x / ((2 * n - 1) * (2 * n))
+            term_s = term_s * x / ((2 * n) * (2 * n + 1))
+            ch += term_c
+            s += term_s
+        s *= tau
+        em = math.exp(mu * tau)
+        out[0] = em * (ch - mu * s)
+        out[1] = em * s
+        out[2] = -w2 * em * s
+        out[3] = em * (ch + mu * s)
+    elif x < 0.0:
+        nu = math.sqrt(-d2)
+        em = math.exp(mu * tau)
+        s = math.sin(nu * tau) / nu
+        ch = math.cos(nu * tau)
+        out[0] = em * (ch - mu * s)
+        out[1] = em * s
+        out[2] = -w2 * em * s
+        out[3] = em * (ch + mu * s)
+    else:
+        # overdamped: fast root from the sum, slow root from the product (no cancellation)
+        d = math.sqrt(d2)
+        s_fast = mu - d
+        s_slow = w2 / s_fast
+        e_slow = math.exp(s_slow * tau)
+        e_fast = math.exp(s_fast * tau)
+        gap = s_slow - s_fast
+        dd = (e_slow - e_fast) / gap
+        out[0] = (s_slow * e_fast - s_fast * e_slow) / gap
+        out[1] = dd
+        out[2] = -w2 * dd
+        out[3] = (s_slow * e_slow - s_fast * e_fast) / gap
+
+
+@njit(cache=True)
+def _air_force(air, eta1):
+    return ((air[0] * eta1 + air[1]) * eta1 + air[2]) * eta1 + air[3]
+
+
+@njit(cache=True)
+def _forcing(s, phi, k0, alpha, f2, d0, d1, f1a, f1s, g0, g1):
+    """Modal forcing g = phi^T Q as g0 + g1 tau (Q of eq. A14, h = alpha k)."""
+    k = k0 if s == 1 else 0.0
+    q1_0 = -f1a
+    q1_1 = -f1s
+    q3_0 = -f2 + k * (d0 + alpha * d1)
+    q3_1 = k * d1
+    for j in range(4):
+        g0[j] = phi[s, 0, j] * q1_0 + phi[s, 2, j] * q3_0
+        g1[j] = phi[s, 0, j] * q1_1 + phi[s, 2, j] * q3_1
+
+
+@njit(cache=True)
+def _propagate(w2s, alpha, coef, g0, g1, tau, xi, xid, xi_out, xid_out):
+    """Closed-form modal step of length tau with forcing g0 + g1 t (coef = exp(M tau))."""
+    for j in range(4):
+        b = g1[j] / w2s[j]
+        a = (g0[j] - alpha * g1[j]) / w2s[j]
+        e = xi[j] - a
+        ed = xid[j] - b
+        xi_out[j] = a + b * tau + (coef[j, 0] * e + coef[j, 1] * ed)
+        xid_out[j] = b + (coef[j, 2] * e + coef[j, 3] * ed)
+
+
+@njit(cache=True)
+def _tip_kinematics(s, phi, w2s, alpha, g0, g1, tau, xi, xid, d0, d1, out3):
+    """Penetration p = delta - eta2 and its first two derivatives at local time tau."""
+    eta = 0.0
+    etad = 0.0
+    etadd = 0.0
+    for j in range(4):
+        acc = g0[j] + g1[j] * tau - alpha * w2s[j] * xid[j] - w2s[j] * xi[j]
+        eta += phi[s, 2, j] * xi[j]
+        etad += phi[s, 2, j] * xid[j]
+        etadd += phi[s, 2, j] * acc
+    out3[0] = d0 + d1 * tau - eta
+    out3[1] = d1 - etad
+    out3[2] = -etadd
+
+
+@njit(cache=True)
+def _indicator(kind, alpha, pk):
+    """kind 0: contact force / k0 = p + alpha p'; kind 1: min(p, p + alpha p') (free state);
+    kind 2: p'; kind 3: d/dt (p + alpha p'); kind 4: p."""
+    if kind == 4:
+        return pk[0]
+    if kind == 0:
+        return pk[0] + alpha * pk[1]
+    if kind == 1:
+        c = pk[0] + alpha * pk[1]
+        return pk[0] if pk[0] < c else c
+    if kind == 2:
+        return pk[1]
+    return pk[1] + alpha * pk[2]
+
+
+@njit(cache=True)
+def _eval_indicator(kind, s, phi, w2s, alpha, g0, g1, tau, xi, xid, d0, d1, work):
+    coef, xi_t, xid_t, pk = work
+    for j in range(4):
+        mode_coefficients(w2s[j], alpha, tau, coef[j])
+    _propagate(w2s, alpha, coef, g0, g1, tau, xi, xid, xi_t, xid_t)
+    _tip_kinematics(s, phi, w2s, alpha, g0, g1, tau, xi_t, xid_t, d0, d1, pk)
+    return _indicator(kind, alpha, pk)
+
+
+@njit(cache=True)
+def _is_switched(kind, value):
+    # contact (0) ends when the force is no longer compressive; free (1) ends when both
+    # penetration and force are positive; for derivative roots (2, 3) "switched" = negative.
+    if kind == 1:
+        return value > 0.0
+    return value <= 0.0
+
+
+@njit(cache=True)
+def _find_root(kind, flip, s, phi, w2s, alpha, g0, g1, lo, hi, f_lo, f_hi, xi, xid, d0, d1, work):
+    """Illinois bracketing: returns the end of the final bracket on the switched side."""
+    tol = EVENT_TIME_TOLERANCE * (hi - lo)
+    side = 0
+    for _ in range(200):
+        if hi - lo <= tol:
+            break
+        m = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+        if not (lo < m < hi):
+            m = 0.5 * (lo + hi)
+        f_m = _eval_indicator(kind, s, phi, w2s, alpha, g0, g1, m, xi, xid, d0, d1, work)
+        if flip:
+            f_m = -f_m
+        if _is_switched(kind, f_m):
+            hi = m
+            f_hi = f_m
+            if side == 1:
+                f_lo *= 0.5
+            side = 1
+        else:
+            lo = m
+            f_lo = f_m
+            if side == -1:
+                f_hi *= 0.5
+            side = -1
+    return hi
+
+
+@njit(cache=True)
+def run_kernel(
+    knot_t,
+    knot_d,
+    out_t,
+    w2,
+    phi,
+    tomod,
+    alpha,
+    k0,
+    f2,
+    air,
+    has_air,
+    h_std,
+    q,
+    v,
+    status,
+    out_q,
+    out_v,
+    out_contact,
+    ev_t,
+    ev_kind,
+):
+    """March through knots and output times; returns the number of contact events.
+
+    status[0]: contact state (0/1), in and out; status[1]: F1 slope (N/s) carried between
+    calls as the predictor. q, v (physical) are updated in place to the state at out_t[-1].
+    """
+    n_out = out_t.shape[0]
+    n_knots = knot_t.shape[0]
+    cap = ev_t.shape[0]
+    s = int(status[0])
+    f1s = status[1]
+
+    xi = np.empty(4)
+    xid = np.empty(4)
+    xi_e = np.empty(4)
+    xid_e = np.empty(4)
+    g0 = np.empty(4)
+    g1 = np.empty(4)
+    pk = np.empty(3)
+    coef = np.empty((4, 4))
+    coef_std = np.empty((2, 4, 4))
+    work = (np.empty((4, 4)), np.empty(4), np.empty(4), np.empty(3))
+
+    for state in range(2):
+        for j in range(4):
+            mode_coefficients(w2[state, j], alpha, h_std, coef_std[state, j])
+    for j in range(4):
+        xi[j] = 0.0
+        xid[j] = 0.0
+        for i in range(4):
+            xi[j] += tomod[s, j, i] * q[i]
+            xid[j] += tomod[s, j, i] * v[i]
+
+    t = 0.0
+    k = 0
+    i_out = 0
+    n_ev = 0
+    while i_out < n_out:
+        while k < n_knots - 2 and knot_t[k + 1] <= t:
+            k += 1
+        d1 = (knot_d[k + 1] - knot_d[k]) / (knot_t[k + 1] - knot_t[k])
+        d0 = knot_d[k] + d1 * (t - knot_t[k])
+        t_next = out_t[i_out]
+        if knot_t[k + 1] < t_next:
+            t_next = knot_t[k + 1]
+        remaining = t_next - t
+
+        f1a = 0.0
+        if has_air:
+            eta1 = 0.0
+            for j in range(4):
+                eta1 += phi[s, 0, j] * xi[j]
+            f1a = _air_force(air, eta1)
+
+        # contact rule at the start of the step, with this segment's slope (profile kinks)
+        _forcing(s, phi, k0, alpha, f2, d0, d1, f1a, f1s, g0, g1)
+        _tip_kinematics(s, phi, w2[s], alpha, g0, g1, 0.0, xi, xid, d0, d1, pk)
+        if _is_switched(1 - s, _indicator(1 - s, alpha, pk)):
+            if n_ev < cap:
+                ev_t[n_ev] = t
+                ev_kind[n_ev] = 1 - s
+            n_ev += 1
+            s = _switch_state(s, phi, tomod, xi, xid)
+
+        n_events_here = 0
+        while remaining > 0.0:
+            use_std = abs(remaining - h_std) <= 1e-12 * h_std
+            if use_std:
+                c_step = coef_std[s]
+            else:
+                for j in range(4):
+                    mode_coefficients(w2[s, j], alpha, remaining, coef[j])
+                c_step = coef
+            _forcing(s, phi, k0, alpha, f2, d0, d1, f1a, f1s, g0, g1)
+            _propagate(w2[s], alpha, c_step, g0, g1, remaining, xi, xid, xi_e, xid_e)
+            if has_air:
+                # corrector: F1 linear in time between its start and (predicted) end values
+                eta1 = 0.0
+                for j in range(4):
+                    eta1 += phi[s, 0, j] * xi_e[j]
+                f1s = (_air_force(air, eta1) - f1a) / remaining
+                _forcing(s, phi, k0, alpha, f2, d0, d1, f1a, f1s, g0, g1)
+                _propagate(w2[s], alpha, c_step, g0, g1, remaining, xi, xid, xi_e, xid_e)
+
+            kind = 0 if s == 1 else 1
+            _tip_kinematics(s, phi, w2[s], alpha, g0, g1, remaining, xi_e, xid_e, d0, d1, pk)
+            f_end = _indicator(kind, alpha, pk)
+            t_hi = -1.0
+            if n_events_here < MAX_EVENTS_PER_STEP:
+                if _is_switched(kind, f_end):
+                    t_hi = remaining
+                else:
+                    t_hi = _interior_switch(
+                        kind,
+                        s,
+                        phi,
+                        w2[s],
+                        alpha,
+                        g0,
+                        g1,
+                        remaining,
+                        xi,
+                        xid,
+                        xi_e,
+                        xid_e,
+                        d0,
+                        d1,
+                        pk,
+                        work,
+                    )
+            if t_hi < 0.0:
+                for j in range(4):
+                    xi[j] = xi_e[j]
+                    xid[j] = xid_e[j]
+                break
+
+            _tip_kinematics(s, phi, w2[s], alpha, g0, g1, 0.0, xi, xid, d0, d1, pk)
+            f_lo = _indicator(kind, alpha, pk)
+            f_hi = _eval_indicator(kind, s, phi, w2[s], alpha, g0, g1, t_hi, xi, xid, d0, d1, work)
+            tau = _find_root(
+                kind,
+                False,
+                s,
+                phi,
+                w2[s],
+                alpha,
+                g0,
+                g1,
+                0.0,
+                t_hi,
+                f_lo,
+                f_hi,
+                xi,
+                xid,
+                d0,
+                d1,
+                work,
+            )
+            for j in range(4):
+                mode_coefficients(w2[s, j], alpha, tau, coef[j])
+            _propagate(w2[s], alpha, coef, g0, g1, tau, xi, xid, xi_e, xid_e)
+            for j in range(4):
+                xi[j] = xi_e[j]
+                xid[j] = xid_e[j]
+            if n_ev < cap:
+                ev_t[n_ev] = t + tau
+                ev_kind[n_ev] = 1 - s
+            n_ev += 1
+            n_events_here += 1
+            s = _switch_state(s, phi, tomod, xi, xid)
+            t += tau
+            d0 += d1 * tau
+            f1a += f1s * tau
+            remaining = t_next - t
+
+        t = t_next
+        if t >= out_t[i_out]:
+            for i in range(4):
+                qi = 0.0
+                vi = 0.0
+                for j in range(4):
+                    qi += phi[s, i, j] * xi[j]
+                    vi += phi[s, i, j] * xid[j]
+                out_q[i_out, i] = qi
+                out_v[i_out, i] = vi
+            out_contact[i_out] = s
+            i_out += 1
+
+    for i in range(4):
+        qi = 0.0
+        vi = 0.0
+        for j in range(4):
+            qi += phi[s, i, j] * xi[j]
+            vi += phi[s, i, j] * xid[j]
+        q[i] = qi
+        v[i] = vi
+    status[0] = s
+    status[1] = f1s
+    return n_ev
+
+
+@njit(cache=True)
+def _switch_state(s, phi, tomod, xi, xid):
+    """Re-express the modal state in the other contact state's modes (q, q' continuous)."""
+    q = np.empty(4)
+    v = np.empty(4)
+    for i in range(4):
+        qi = 0.0
+        vi = 0.0
+        for j in range(4):
+            qi += phi[s, i, j] * xi[j]
+            vi += phi[s, i, j] * xid[j]
+        q[i] = qi
+        v[i] = vi
+    s_new = 1 - s
+    for j in range(4):
+        a = 0.0
+        b = 0.0
+        for i in range(4):
+            a += tomod[s_new, j, i] * q[i]
+            b += tomod[s_new, j, i] * v[i]
+        xi[j] = a
+        xid[j] = b
+    return s_new
+
+
+@njit(cache=True)
+def _interior_switch(kind, s, phi, w2s, alpha, g0, g1, tau, xi, xid, xi_e, xid_e, d0, d1, pk, work):
+    """A switch that opens and closes inside the step: returns a switched time or -1.
+
+    The indicator is on the unswitched side at both ends. If its derivative points towards
+    the switch at the start and away from it at the end, it has an interior extremum, found
+    as the root of the derivative, where it is tested. In the free state contact needs p > 0
+    and c > 0 together: while p < 0 the watched quantity is p (at its maximum c = p), while
+    p > 0 it is c; where p changes sign inside the step, the step is split at that root and
+    each part is checked for its own case.
+    """
+    _tip_kinematics(s, phi, w2s, alpha, g0, g1, 0.0, xi, xid, d0, d1, pk)
+    p_start = pk[0]
+    dp_start = pk[1]
+    dc_start = pk[1] + alpha * pk[2]
+    _tip_kinematics(s, phi, w2s, alpha, g0, g1, tau, xi_e, xid_e, d0, d1, pk)
+    p_end = pk[0]
+    dp_end = pk[1]
+    dc_end = pk[1] + alpha * pk[2]
+    args = (s, phi, w2s, alpha, g0, g1)
+    if kind == 0:
+        # in contact: an interior minimum of c = p + alpha p'
+        if dc_start < 0.0 and dc_end > 0.0:
+            return _test_extremum(3, True, 0, args, 0.0, tau, xi, xid, d0, d1, -dc_start,
+                                  -dc_end, work)  # fmt: skip
+        return -1.0
+    if p_start <= 0.0 and p_end <= 0.0:
+        if dp_start > 0.0 and dp_end < 0.0:
+            return _test_extremum(2, False, 1, args, 0.0, tau, xi, xid, d0, d1, dp_start,
+                                  dp_end, work)  # fmt: skip
+        return -1.0
+    if p_start > 0.0 and p_end > 0.0:
+        if dc_start > 0.0 and dc_end < 0.0:
+            return _test_extremum(3, False, 1, args, 0.0, tau, xi, xid, d0, d1, dc_start,
+                                  dc_end, work)  # fmt: skip
+        return -1.0
+    if p_start <= 0.0:
+        # p rises through zero with p' >= 0, so c = alpha p' >= 0 there: a touchdown at or
+        # before that root (the root finder on min(p, c) takes it from here)
+        t_p = _find_root(4, True, s, phi, w2s, alpha, g0, g1, 0.0, tau, -p_start, -p_end,
+                         xi, xid, d0, d1, work)  # fmt: skip
+        value = _eval_indicator(1, s, phi, w2s, alpha, g0, g1, t_p, xi, xid, d0, d1, work)
+        return t_p if _is_switched(1, value) else -1.0
+    # p falls through zero inside: c may have peaked above zero while p was still positive
+    t_p = _find_root(4, False, s, phi, w2s, alpha, g0, g1, 0.0, tau, p_start, p_end,
+                     xi, xid, d0, d1, work)  # fmt: skip
+    _eval_indicator(4, s, phi, w2s, alpha, g0, g1, t_p, xi, xid, d0, d1, work)
+    dp_tp = work[3][1]
+    dc_tp = work[3][1] + alpha * work[3][2]
+    if dc_start > 0.0 and dc_tp < 0.0:
+        found = _test_extremum(3, False, 1, args, 0.0, t_p, xi, xid, d0, d1, dc_start, dc_tp,
+                               work)  # fmt: skip
+        if found >= 0.0:
+            return found
+    if dp_tp > 0.0 and dp_end < 0.0:  # p back above zero after the root, then down again
+        return _test_extremum(2, False, 1, args, t_p, tau, xi, xid, d0, d1, dp_tp, dp_end,
+                              work)  # fmt: skip
+    return -1.0
+
+
+@njit(cache=True)
+def _test_extremum(dkind, flip, kind, args, lo, hi, xi, xid, d0, d1, f_lo, f_hi, work):
+    """Root of the derivative (f_lo > 0 >= f_hi after the optional flip) on [lo, hi]; the
+    indicator is tested there. Returns that time if it is switched, else -1."""
+    s, phi, w2s, alpha, g0, g1 = args
+    t_ext = _find_root(dkind, flip, s, phi, w2s, alpha, g0, g1, lo, hi, f_lo, f_hi, xi, xid,
+                       d0, d1, work)  # fmt: skip
+    value = _eval_indicator(kind, s, phi, w2s, alpha, g0, g1, t_ext, xi, xid, d0, d1, work)
+    if _is_switched(kind, value):
+        return t_ext
+    return -1.0
