@@ -40,12 +40,25 @@ class AssembledRig:
     """Opened only for runs that move the sample."""
 
 
-def world_parameters(config: RigConfig):
+def world_parameters(config: RigConfig, overrides: dict | None = None):
+    """The simulated world for a config; `overrides` may name the cantilever ("stiff",
+    "soft"), its model preset ("paper", "tuned") and the sample ("grating", "glass")."""
     from sim_backends.faults import FaultScript
+    from sim_backends.sample import SAMPLES
+    from sim_backends.tip import TipParameters
     from sim_backends.world import WorldParameters
 
+    overrides = dict(overrides or {})
     faults = FaultScript(**{f"{k}_s": v for k, v in config.sim_faults_s.items()})
-    return WorldParameters(sample_rate_hz=config["daq"]["sample_rate"], faults=faults)
+    tip = TipParameters(
+        cantilever=overrides.pop("cantilever", "stiff"), preset=overrides.pop("preset", "tuned")
+    )
+    sample = SAMPLES[overrides.pop("sample", "grating")]()
+    if overrides:
+        raise ValueError(f"unknown world overrides {sorted(overrides)}")
+    return WorldParameters(
+        sample_rate_hz=config["daq"]["sample_rate"], faults=faults, tip=tip, sample=sample
+    )
 
 
 def _compressor(config: RigConfig, pwm: PwmOutput) -> Compressor:
@@ -61,6 +74,7 @@ def assemble(
     *,
     channels: tuple[str, ...] = CHANNEL_NAMES,
     with_stage: bool = False,
+    world_overrides: dict | None = None,
 ) -> Iterator[AssembledRig]:
     """Open the devices a run needs; on leaving, every one is closed (pump off first).
 
@@ -76,7 +90,7 @@ def assemble(
         raise UsageError(f"unknown backend {backend!r}; use one of {', '.join(builders)}")
     wanted = config.channels_named(channels)
     with contextlib.ExitStack() as stack:
-        rig = builders[backend](config, seed, stack, wanted)
+        rig = builders[backend](config, seed, stack, wanted, world_overrides or {})
         if with_stage:
             rig.stage = _open_stage(config, backend, rig, stack)
         yield rig
@@ -110,13 +124,11 @@ def _park_quietly(stage: Stage) -> None:
         pass
 
 
-def _assemble_sim(
-    config: RigConfig, seed: int, stack: contextlib.ExitStack, channels
-) -> AssembledRig:
+def _assemble_sim(config: RigConfig, seed: int, stack, channels, overrides) -> AssembledRig:
     from sim_backends.sim_daq import SimulatedAnalogInput, SimulatedPwm
     from sim_backends.world import SimWorld
 
-    world = SimWorld(world_parameters(config), seed=seed)
+    world = SimWorld(world_parameters(config, overrides), seed=seed)
     daq = SimulatedAnalogInput(world, channels, pace=config.sim_pace)
     stack.callback(daq.close)
     pwm = SimulatedPwm(world, frequency_hz=config["compressor"]["pwm_frequency"])
@@ -166,7 +178,7 @@ def _serial_board(config: RigConfig, port: str, stack: contextlib.ExitStack) -> 
     return board
 
 
-def _assemble_nidaqmx(config: RigConfig, seed: int, stack, channels) -> AssembledRig:
+def _assemble_nidaqmx(config: RigConfig, seed: int, stack, channels, overrides) -> AssembledRig:
     grpc_address = config["daq"]["grpc_address"] or None
     session, daq = _nidaq_devices(config, grpc_address, stack, channels)
     if config["compressor"]["pwm"] == "serial-board":
@@ -179,11 +191,11 @@ def _assemble_nidaqmx(config: RigConfig, seed: int, stack, channels) -> Assemble
     return AssembledRig("nidaqmx", daq, compressor, None, {"daq": f"USB-6361 via {where}"})
 
 
-def _assemble_nidaqmx_sim(config: RigConfig, seed: int, stack, channels) -> AssembledRig:
+def _assemble_nidaqmx_sim(config: RigConfig, seed: int, stack, channels, overrides) -> AssembledRig:
     from sim_backends.nidaqmx_grpc import Wiring, running_simulated_daq
     from sim_backends.world import SimWorld
 
-    world = SimWorld(world_parameters(config), seed=seed)
+    world = SimWorld(world_parameters(config, overrides), seed=seed)
     wiring = Wiring(
         analog_inputs={c.physical_channel: c.name for c in channels},
         compressor_counter=_full_counter_name(config),
@@ -208,12 +220,14 @@ def _full_counter_name(config: RigConfig) -> str:
     return counter if "/" in counter else f"{config['daq']['device']}/{counter}"
 
 
-def _assemble_pwm_board_sim(config: RigConfig, seed: int, stack, channels) -> AssembledRig:
+def _assemble_pwm_board_sim(
+    config: RigConfig, seed: int, stack, channels, overrides
+) -> AssembledRig:
     from sim_backends.pwm_board_sim import PwmBoardSim
     from sim_backends.sim_daq import SimulatedAnalogInput
     from sim_backends.world import SimWorld
 
-    world = SimWorld(world_parameters(config), seed=seed)
+    world = SimWorld(world_parameters(config, overrides), seed=seed)
     daq = SimulatedAnalogInput(world, channels, pace=config.sim_pace)
     stack.callback(daq.close)
     try:

@@ -47,6 +47,7 @@ def select_records(
     calibration_dir: Path | None = None,
     accept_calibration: bool = False,
     now: datetime | None = None,
+    optional: tuple[str, ...] = (),
 ) -> CalibrationUse:
     directory = calibration_directory(config, calibration_dir)
     store = store_for(directory)
@@ -58,7 +59,7 @@ def select_records(
     hardware = backend in HARDWARE_BACKENDS
     max_age_s = config["rig"]["calibration_max_age"]
     now = now or datetime.now(UTC)
-    for kind in needed:
+    for kind in needed + tuple(k for k in optional if k in current and k not in needed):
         record = current.get(kind)
         if record is None:
             raise UsageError(

@@ -20,6 +20,7 @@ from rig.errors import RunFailed, UsageError
 # Order is the order of `rig --help`.
 COMMAND_MODULES = (
     "rig.commands.sweep",
+    "rig.commands.scan",
     "rig.commands.show",
     "rig.commands.calibrate",
     "rig.commands.model",

@@ -63,6 +63,7 @@ class PressureLoop:
         self.run_file = run_file
         self.watchdog = watchdog
         names = [c.name for c in daq.channels]
+        self.channel_names = tuple(names)
         self._i_output = names.index("pressure_sensor_output")
         self._i_supply = names.index("sensor_supply")
         self._i_deflection = names.index("deflection_signal")
@@ -76,6 +77,19 @@ class PressureLoop:
         """Block mean of the measured sensor supply, for calibrations and checks."""
         self.step_index = -1
         self.last: BlockStats | None = None
+
+    @property
+    def last_block_v(self) -> np.ndarray:
+        """The last block read, (channels, samples) in volts: valid until the next step."""
+        return self._block_v
+
+    @property
+    def last_displacement_um(self) -> np.ndarray:
+        """Per-sample displacement towards the sample of the last block (µm)."""
+        return self._displacement_um
+
+    def channel_index(self, name: str) -> int:
+        return self.channel_names.index(name)
 
     @property
     def time_s(self) -> float:

@@ -54,3 +54,62 @@ def plot_sweep(run_path: Path, png_path: Path) -> Path:
     fig.savefig(png_path, dpi=110)
     plt.close(fig)
     return png_path
+
+
+def plot_scan(run_path: Path, png_path: Path) -> Path:
+    """The first line of each pass (height vs stage X) and, for images, each pass's image."""
+    plt = _pyplot()
+    with h5py.File(run_path, "r", libver="latest", swmr=True) as f:
+        scan = f["entry/scan"]
+        passes = sorted(k for k in scan if k.startswith("pass"))
+        profiles = []
+        images = []
+        for name in passes:
+            group = scan[name]
+            line = group.get("line000")
+            if line is not None and line["x_um"].shape[0]:
+                profiles.append(
+                    (group.attrs["effective_pressure_pa"], line["x_um"][()], line["height_nm"][()])
+                )
+            if group["image_nm"].shape[0] > 1:
+                images.append(
+                    (
+                        group.attrs["effective_pressure_pa"],
+                        group["x_um"][()],
+                        group["y_um"][()],
+                        group["image_nm"][()],
+                    )
+                )
+        title = f"{f.attrs['protocol']} {f.attrs['run_uid'][:8]} ({f.attrs['status']})"
+    rows = 1 + len(images)
+    fig, axes = plt.subplots(
+        rows, 1, figsize=(9, 3.6 * rows), constrained_layout=True, squeeze=False
+    )
+    ax = axes[0, 0]
+    for pressure, x, z in profiles:
+        label = "unmodified (no air)" if pressure == 0 else f"modified ({pressure:g} Pa)"
+        ax.plot(x, z - np.nanpercentile(z, 5), lw=0.7, label=label)
+    ax.set_xlabel("stage X (µm)")
+    ax.set_ylabel("height (nm)")
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    if profiles:
+        ax.legend(loc="upper right")
+    for i, (pressure, x, y, image) in enumerate(images, start=1):
+        ax = axes[i, 0]
+        levelled = image - np.nanmedian(image, axis=1, keepdims=True)
+        mesh = ax.imshow(
+            levelled,
+            aspect="auto",
+            origin="lower",
+            cmap="afmhot",
+            extent=(x[0], x[-1], y[0], y[-1]),
+        )
+        ax.set_xlabel("X (µm)")
+        ax.set_ylabel("Y (µm)")
+        ax.set_title(f"image, {pressure:g} Pa (line-levelled)")
+        fig.colorbar(mesh, ax=ax, label="height (nm)")
+    png_path = Path(png_path)
+    fig.savefig(png_path, dpi=110)
+    plt.close(fig)
+    return png_path

@@ -59,6 +59,9 @@ class RunSpec:
 
     protocol: str
     needed_calibration: tuple[str, ...]
+    optional_calibration: tuple[str, ...] = ()
+    """Kinds used when present (e.g. the old deflection record, to engage while making a
+    new one)."""
     tables: dict[str, Sequence[Column]] = field(default_factory=dict)
     plots: Sequence[PlotSpec] = (PRESSURE_TRACE,)
     default_plot: str = "pressure_trace"
@@ -66,6 +69,10 @@ class RunSpec:
     channels: tuple[str, ...] = CHANNEL_NAMES
     """Analog inputs to acquire and store, by config name."""
     with_stage: bool = False
+    world_overrides: dict[str, Any] = field(default_factory=dict)
+    """On a simulated rig: which cantilever and sample the world holds."""
+    layout_hook: Callable[[Any], None] | None = None
+    """Creates the procedure's own groups in the run file before SWMR starts."""
 
 
 @dataclass
@@ -130,9 +137,14 @@ def sensor_and_pickup(use: CalibrationUse) -> tuple[Mpxv5050gp, OpticalPickupRea
     )
     deflection = use.records.get("deflection")
     pickup = OpticalPickupReadout(
-        deflection.values["sensitivity_nm_per_v"] if deflection else float("nan")
+        deflection.values["sensitivity_nm_per_v"] if deflection else ROUGH_NM_PER_V
     )
     return sensor, pickup
+
+
+ROUGH_NM_PER_V = 1000.0
+"""Pickup sensitivity assumed when no deflection record exists: good enough to engage by
+(a threshold of nanometres), never used for a measured height (those runs require one)."""
 
 
 def pid_from_config(config: RigConfig) -> Pid:
@@ -171,6 +183,7 @@ def run_procedure(
     use = select_records(
         config,
         spec.needed_calibration,
+        optional=spec.optional_calibration,
         backend=backend,
         calibration_dir=calibration_dir,
         accept_calibration=accept_calibration,
@@ -207,13 +220,19 @@ def run_procedure(
         tables={CONTROL_TABLE: CONTROL_COLUMNS, **spec.tables},
         plots=spec.plots,
         default_plot=spec.default_plot,
+        layout_hook=spec.layout_hook,
     )
     status, error, result, sim_time = "failed", "", None, 0.0
     final_attrs: dict[str, Any] = {}
     with termination_as_abort():
         try:
             with assemble(
-                config, backend, seed, channels=spec.channels, with_stage=spec.with_stage
+                config,
+                backend,
+                seed,
+                channels=spec.channels,
+                with_stage=spec.with_stage,
+                world_overrides=spec.world_overrides,
             ) as rig:
                 run_file.create()
                 watchdog = LoopWatchdog(config["safety"]["watchdog_timeout"], rig.compressor.off)

@@ -25,7 +25,7 @@ from __future__ import annotations
 import json
 import time
 import uuid
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -84,7 +84,10 @@ class RunFileWriter:
         default_plot: str,
         flush_interval_s: float = 0.25,
         raw_stage_samples: int = 131_072,
+        layout_hook: Callable[[h5py.Group], None] | None = None,
     ) -> None:
+        """`layout_hook(entry)` creates a protocol's own groups and datasets (per-line
+        groups, images) before SWMR starts; write to them later through `dataset()`."""
         self.path = Path(path)
         self.root_attrs = root_attrs
         self.raw_channels = tuple(raw_channels)
@@ -93,6 +96,7 @@ class RunFileWriter:
         self.plots = tuple(plots)
         self.default_plot = default_plot
         self.flush_interval_s = flush_interval_s
+        self.layout_hook = layout_hook
         self.run_uid = uuid.uuid4().hex
         code_width = np.array([c.code_width_v for c in self.raw_channels])[:, None]
         self._codes_per_v = 1.0 / code_width
@@ -175,6 +179,8 @@ class RunFileWriter:
             group[plot.axis] = table[plot.axis]
             if plot.errors:
                 group[f"{plot.signal}_errors"] = table[plot.errors]
+        if self.layout_hook is not None:
+            self.layout_hook(entry)
         f.swmr_mode = True
         self._last_flush = time.monotonic()
 
@@ -195,6 +201,17 @@ class RunFileWriter:
             done += take
             if self._staged == self._stage.shape[1]:
                 self._write_raw()
+
+    def dataset(self, path: str) -> h5py.Dataset:
+        """A dataset under /entry made by the layout hook, to write or extend during the run."""
+        return self._require_open()["entry"][path]
+
+    def append_to(self, path: str, values: np.ndarray) -> None:
+        """Extend a resizable 1-D dataset under /entry by `values`."""
+        d = self.dataset(path)
+        start = d.shape[0]
+        d.resize((start + len(values),))
+        d[start:] = values
 
     def append_row(self, table: str, row: tuple) -> None:
         self._rows[table].append(row)

@@ -19,6 +19,7 @@ def test_shipped_config_is_valid_and_resolved_in_units():
         "deflection_signal",
         "stage_x_signal",
         "stage_y_signal",
+        "stage_z_signal",
     ]
 
 

@@ -174,7 +174,7 @@ def _flag(
     # hysteresis: runs where the gap, averaged over CONTINUATION_TRAVEL_M of travel, stays
     # above half the threshold and that reach the full threshold in some single sample;
     # runs a sample or two apart are one flight
-    width = max(1, int(round(CONTINUATION_TRAVEL_M / max(step_travel, 1e-15))))
+    width = min(max(1, int(round(CONTINUATION_TRAVEL_M / max(step_travel, 1e-15)))), z.size)
     smooth = np.convolve(gap, np.ones(width) / width, mode="same") if width > 1 else gap
     candidate = (smooth > 0.5 * threshold) | (gap > threshold)
     out = np.zeros(z.size, dtype=bool)
@@ -225,7 +225,9 @@ def detect_contact_loss(
         tolerance = max(MIN_POSITION_TOLERANCE_M, 4.0 * sigma_x)
     else:
         tolerance = float(position_tolerance_m)
-    step_travel = float(np.median(np.abs(np.diff(x))))
+    # mean travel per sample: a quantised position (a 16-bit monitor signal moves in
+    # ~1.5 nm codes, more than a sample's travel at 112 µm/s) has a median step of zero
+    step_travel = float(abs(x[-1] - x[0]) / max(x.size - 1, 1))
     flag = (tolerance, threshold_m, false_alarm_probability, min_threshold_m, step_travel)
     gap, out, sigma, threshold = _flag(reference, x, z, *flag)
     if fitted and out.any():

@@ -29,6 +29,20 @@ AERO_PARAMETERS = (
 )
 
 
+DEFLECTION_PARAMETERS = (
+    QuantityParameter(
+        "indent", "um", "0.2um", "how far Z pushes the sample into the tip", 0.01, 2.0
+    ),
+    QuantityParameter("speed", "um/s", "2um/s", "Z speed of the force curve", 0.01, 100.0),
+)
+STAGE_PARAMETERS = (
+    QuantityParameter("pitch", "um", "2um", "the grating's certified pitch", 0.1, 50.0),
+    QuantityParameter("pitch_uncertainty", "um", "0um", "its certified uncertainty", 0.0, 1.0),
+    QuantityParameter("length", "um", "20um", "line length along X", 1.0, 50.0),
+    QuantityParameter("speed", "um/s", "112um/s", "scan speed", 1.0, 10_000.0),
+)
+
+
 def register(subparsers) -> None:
     parser = subparsers.add_parser("calibrate", help="calibration procedures and records")
     procedures = parser.add_subparsers(dest="procedure", required=True, metavar="PROCEDURE")
@@ -50,6 +64,20 @@ def register(subparsers) -> None:
     add_common_run_options(aero)
     aero.add_argument("--json", action="store_true", help="print the new record as JSON")
     aero.set_defaults(func=run_aero_command)
+
+    deflection = procedures.add_parser(
+        "deflection", help="nm per volt from a force curve on a hard sample"
+    )
+    add_options(deflection, DEFLECTION_PARAMETERS)
+    add_common_run_options(deflection)
+    deflection.add_argument("--json", action="store_true", help="print the new record as JSON")
+    deflection.set_defaults(func=run_deflection_command)
+
+    stage = procedures.add_parser("stage", help="stage X coefficient from a grating's pitch")
+    add_options(stage, STAGE_PARAMETERS)
+    add_common_run_options(stage)
+    stage.add_argument("--json", action="store_true", help="print the new record as JSON")
+    stage.set_defaults(func=run_stage_command)
 
     show = procedures.add_parser("show", help="the current records, their age and origin")
     show.add_argument("--config", default=None, help="rig config TOML [shipped simulated rig]")
@@ -203,6 +231,79 @@ def run_aero_command(args) -> int:
                 "residual_um": [float(r) for r in fit.residuals],
             }
         },
+    )
+    return _report(args, record, outcome)
+
+
+def run_deflection_command(args) -> int:
+    from rig.calibrations.deflection import run_deflection
+
+    values = parse_all(
+        DEFLECTION_PARAMETERS, {p.name: getattr(args, p.name) for p in DEFLECTION_PARAMETERS}
+    )
+    config = load_config(args.config)
+    outcome = run_deflection(
+        config,
+        args.out,
+        indent_um=values["indent"],
+        speed_um_s=values["speed"],
+        seed=args.seed,
+        backend=args.backend,
+        calibration_dir=args.calibration_dir,
+    )
+    _require_complete(outcome)
+    record = _store_new_record(
+        args,
+        config,
+        "deflection",
+        outcome.result,
+        outcome,
+        method=f"force curve on a hard sample: Z pushed {values['indent']:g} um and back at "
+        f"{values['speed']:g} um/s in contact; slope of pickup volts vs Z monitor",
+    )
+    return _report(args, record, outcome)
+
+
+def run_stage_command(args) -> int:
+    from rig.calibration_check import select_records
+    from rig.calibrations.stage import run_stage_calibration, stage_values
+    from rig.protocols import grating_scan
+
+    values = parse_all(STAGE_PARAMETERS, {p.name: getattr(args, p.name) for p in STAGE_PARAMETERS})
+    config = load_config(args.config)
+    scan_values = parse_all(
+        grating_scan.PARAMETERS,
+        {"length": f"{values['length']}um", "speed": f"{values['speed']}um/s"},
+    )
+    outcome = run_stage_calibration(
+        config,
+        scan_values,
+        args.out,
+        seed=args.seed,
+        backend=args.backend,
+        calibration_dir=args.calibration_dir,
+    )
+    _require_complete(outcome)
+    previous = (
+        select_records(
+            config,
+            ("stage",),
+            backend=outcome_backend(args, config),
+            calibration_dir=args.calibration_dir,
+            accept_calibration=True,
+        )
+        .records["stage"]
+        .values
+    )
+    record_values = stage_values(outcome, values["pitch"], values["pitch_uncertainty"], previous)
+    record = _store_new_record(
+        args,
+        config,
+        "stage",
+        record_values,
+        outcome,
+        method=f"grating line scan, {values['length']:g} um at {values['speed']:g} um/s, pitch "
+        f"in sensor units against the certified {values['pitch']:g} um; Y carried over",
     )
     return _report(args, record, outcome)
 

@@ -15,8 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from rig.control_loop import PressureLoop
-from rig.errors import RunFailed, UsageError
+from rig.errors import UsageError
 from rig.parameters import QuantityParameter
+from rig.protocols.settling import settle
 from rig.runfile import Column
 from rig.step_metrics import NOT_A_STEP, step_response
 
@@ -108,25 +109,14 @@ def run(loop: PressureLoop, sweep: SweepPlan, progress: ProgressCallback | None 
         step_start_s = loop.time_s
         initial_kpa = loop.last.pressure_kpa if loop.last else 0.0
         loop.regulate(setpoint, index)
-        times: list[float] = []
-        pressures: list[float] = []
-        in_band_since: float | None = None
-        while True:
-            block = loop.step()
-            times.append(block.time_s)
-            pressures.append(block.pressure_kpa)
-            if abs(block.pressure_kpa - setpoint) <= sweep.settle_band_kpa:
-                if in_band_since is None:
-                    in_band_since = block.time_s - loop.dt_s
-                if block.time_s - in_band_since >= sweep.settle_hold_s - 1e-12:
-                    break
-            else:
-                in_band_since = None
-            if block.time_s - step_start_s > sweep.max_settle_s:
-                raise RunFailed(
-                    f"step {index} ({setpoint:g} kPa) did not settle within "
-                    f"{sweep.max_settle_s:g} s: pressure {block.pressure_kpa:.3f} kPa"
-                )
+        times, pressures = settle(
+            loop,
+            setpoint,
+            band_kpa=sweep.settle_band_kpa,
+            hold_s=sweep.settle_hold_s,
+            max_s=sweep.max_settle_s,
+            what=f"step {index} ({setpoint:g} kPa)",
+        )
         dwell_start_s = loop.time_s
         n = 0
         p_sum = p_sq = d_sum = d_sq = duty_sum = 0.0

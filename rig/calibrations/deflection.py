@@ -1,0 +1,122 @@
+"""`rig calibrate deflection`: nm of tip travel per pickup volt, from a force curve.
+
+On a hard sample (glass), engaged: the stage's Z pushes the sample up by `indent` and
+back at constant speed while the DAQ records the pickup and the Z sensor monitor. In
+contact the tip follows the sample (constant compliance), so the slope of volts against
+Z is the sensitivity the scans need to turn deflection into height. The fit uses the
+whole push and return, both in contact; the record keeps the fit's residual.
+
+The uncertainty (expanded, k = 3) is the fit's; the Z monitor's own scale is taken as the
+stage's (a Z calibration against a step-height standard would tighten it).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from rig.calibrations.pressure_zero import COVERAGE_FACTOR
+from rig.config import RigConfig
+from rig.errors import RunFailed, UsageError
+from rig.protocols import grating_scan
+from rig.run_session import RunContext, RunOutcome, RunSpec, run_procedure
+
+NAME = "calibrate-deflection"
+CHANNELS = ("pressure_sensor_output", "sensor_supply", "deflection_signal", "stage_z_signal")
+
+
+def run_deflection(
+    config: RigConfig,
+    out: str | Path,
+    *,
+    indent_um: float = 0.2,
+    speed_um_s: float = 2.0,
+    seed: int | None = None,
+    backend: str | None = None,
+    calibration_dir: Path | None = None,
+    warn: Callable[[str], None] | None = None,
+) -> RunOutcome[dict]:
+    if not 0.01 <= indent_um <= 2.0:
+        raise UsageError(f"--indent {indent_um:g} um is outside 0.01..2 um")
+    if not 0.01 <= speed_um_s <= 100.0:
+        raise UsageError(f"--speed {speed_um_s:g} um/s is outside 0.01..100 um/s")
+    spec = RunSpec(
+        NAME,
+        needed_calibration=("pressure-sensor",),
+        optional_calibration=("deflection",),
+        channels=CHANNELS,
+        with_stage=True,
+        world_overrides={"sample": "glass"},
+        attrs={"indent_um": indent_um, "speed_um_per_s": speed_um_s},
+    )
+
+    def body(context: RunContext) -> dict:
+        loop, stage = context.loop, context.rig.stage
+        z_index = loop.channel_index("stage_z_signal")
+        d_index = loop.channel_index("deflection_signal")
+        z_um_per_v = stage.axis_ranges_um["z"] / 10.0
+        ranges = stage.axis_ranges_um
+        scan = grating_scan.ScanPlan(
+            speed_um_s=250.0, length_um=2.5, lines=1, line_spacing_um=0.0,
+            x_start_um=ranges["x"] / 2 - 1.25, y_positions_um=(ranges["y"] / 2,),
+            pass_pressures_pa=(0.0,), line_pressures_kpa=(0.0,), line_duration_s=0.01,
+            zero_time_s=context.config["sweep"]["zero_time"], settle_band_kpa=0.02,
+            settle_hold_s=0.1, max_settle_s=5.0,
+        )  # fmt: skip
+        hw = _Hardware(loop, stage)
+        loop.zero(scan.zero_time_s)
+        hw.wait_at(x=scan.x_start_um, y=scan.y_positions_um[0], tolerance_um=0.002)
+        z0 = grating_scan.engage(hw, scan)
+        if z0 + indent_um > ranges["z"]:
+            raise RunFailed(f"no room for a {indent_um:g} um indent above Z = {z0:.3f} um")
+        z_um, volts = [], []
+        for start, stop in ((z0, z0 + indent_um), (z0 + indent_um, z0)):
+            stage.start_line_scan("z", start, stop, speed_um_s)
+            for _ in range(math.ceil(indent_um / speed_um_s / loop.dt_s) + 1):
+                loop.step()
+                z_um.append(loop.last_block_v[z_index] * z_um_per_v)
+                volts.append(loop.last_block_v[d_index].copy())
+            stage.wait_line_scan()
+        hw.wait_at(z=0.0, tolerance_um=0.05)
+        z = np.concatenate(z_um)
+        v = np.concatenate(volts)
+        from rig.analysis import compliance_sensitivity_nm_per_v
+
+        # the contact part: where the sample is above the engage point (the ramp itself)
+        keep = z >= z0 + 0.05 * indent_um
+        try:
+            fit = compliance_sensitivity_nm_per_v(z[keep] * 1e-6, v[keep])
+        except ValueError as exc:
+            raise RunFailed(f"no deflection calibration stored: {exc}") from exc
+        return {
+            "sensitivity_nm_per_v": fit.sensitivity_nm_per_v,
+            "uncertainty_nm_per_v": COVERAGE_FACTOR * fit.uncertainty_nm_per_v,
+            "slope_v_per_um": fit.slope_v_per_m * 1e-6,
+            "fit_residual_rms_v": fit.residual_rms_v,
+            "engaged_z_um": z0,
+            "indent_um": indent_um,
+            "samples": int(keep.sum()),
+        }
+
+    return run_procedure(
+        config,
+        spec,
+        out,
+        body,
+        seed=seed,
+        backend=backend,
+        calibration_dir=calibration_dir,
+        warn=warn,
+    )
+
+
+class _Hardware(grating_scan.ScanHardware):
+    """The scan's stage helpers without its X signal (a force curve records Z instead)."""
+
+    def __init__(self, loop, stage) -> None:
+        self.loop = loop
+        self.stage = stage
+        self.on_block = None

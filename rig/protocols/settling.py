@@ -1,0 +1,42 @@
+"""Waiting for the line pressure to settle on its setpoint, on the sample clock."""
+
+from __future__ import annotations
+
+from rig.control_loop import PressureLoop
+from rig.errors import RunFailed
+
+
+def settle(
+    loop: PressureLoop,
+    setpoint_kpa: float,
+    *,
+    band_kpa: float,
+    hold_s: float,
+    max_s: float,
+    what: str,
+) -> tuple[list[float], list[float]]:
+    """Step the loop until the block-mean pressure has stayed within ±band for `hold_s`.
+
+    The loop must already be regulating to `setpoint_kpa` (or be off for 0). Returns the
+    block times and pressures seen on the way (for step metrics). Fails the run loudly if
+    it takes longer than `max_s`.
+    """
+    start_s = loop.time_s
+    times: list[float] = []
+    pressures: list[float] = []
+    in_band_since: float | None = None
+    while True:
+        block = loop.step()
+        times.append(block.time_s)
+        pressures.append(block.pressure_kpa)
+        if abs(block.pressure_kpa - setpoint_kpa) <= band_kpa:
+            if in_band_since is None:
+                in_band_since = block.time_s - loop.dt_s
+            if block.time_s - in_band_since >= hold_s - 1e-12:
+                return times, pressures
+        else:
+            in_band_since = None
+        if block.time_s - start_s > max_s:
+            raise RunFailed(
+                f"{what} did not settle within {max_s:g} s: pressure {block.pressure_kpa:.3f} kPa"
+            )

@@ -1,0 +1,272 @@
+"""The grating scan as a run: its run-file layout, analysis, plots and exports."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from rig.config import RigConfig
+from rig.errors import UsageError
+from rig.protocols import grating_scan
+from rig.run_session import PRESSURE_TRACE, RunContext, RunOutcome, RunSpec, run_procedure
+from rig.runfile import json_attr
+
+SCAN_CHANNELS = ("pressure_sensor_output", "sensor_supply", "deflection_signal", "stage_x_signal")
+IMAGE_PIXELS = 512
+HARDWARE_BACKENDS = ("nidaqmx",)
+
+
+@dataclass
+class ScanResult:
+    lines: list[grating_scan.LineData]
+    analysis: dict = field(default_factory=dict)
+
+
+def line_group(pass_index: int, line_index: int) -> str:
+    return f"scan/pass{pass_index}/line{line_index:03d}"
+
+
+def _layout(scan: grating_scan.ScanPlan, with_truth: bool):
+    """The per-line groups, the image of each pass and the profile plot, made up front."""
+
+    def hook(entry: h5py.Group) -> None:
+        pixels = _pixels(scan)
+        x_axis = np.linspace(scan.x_start_um, scan.x_start_um + scan.length_um, pixels)
+        for p, pressure in enumerate(scan.pass_pressures_pa):
+            group = entry.require_group(f"scan/pass{p}")
+            group.attrs["NX_class"] = "NXdata"
+            group.attrs["effective_pressure_pa"] = pressure
+            group.attrs["line_pressure_kpa"] = scan.line_pressures_kpa[p]
+            group.attrs["signal"] = "image_nm"
+            group.attrs["axes"] = ["y_um", "x_um"]
+            group.attrs["y_um_indices"] = 0
+            group.attrs["x_um_indices"] = 1
+            image = group.create_dataset(
+                "image_nm", shape=(scan.lines, pixels), dtype="f4", fillvalue=np.nan
+            )
+            image.attrs["units"] = "nm"
+            image.attrs["long_name"] = "height (nm), trace lines, unlevelled"
+            x = group.create_dataset("x_um", data=x_axis)
+            x.attrs["units"] = "um"
+            y = group.create_dataset("y_um", data=np.array(scan.y_positions_um))
+            y.attrs["units"] = "um"
+            for j, y_um in enumerate(scan.y_positions_um):
+                line = entry.create_group(line_group(p, j))
+                line.attrs["NX_class"] = "NXdata"
+                line.attrs["signal"] = "height_nm"
+                line.attrs["axes"] = "x_um"
+                line.attrs["y_um"] = y_um
+                line.attrs["speed_um_per_s"] = scan.speed_um_s
+                for name, dtype, unit in (
+                    ("time_s", "f8", "s"),
+                    ("x_um", "f8", "um"),
+                    ("height_nm", "f4", "nm"),
+                    *((("tip_in_contact_truth", "i1", ""),) if with_truth else ()),
+                ):
+                    d = line.create_dataset(
+                        name, shape=(0,), maxshape=(None,), dtype=dtype, chunks=(16_384,)
+                    )
+                    d.attrs["units"] = unit
+        profile = entry.create_group("profile")
+        profile.attrs["NX_class"] = "NXdata"
+        profile.attrs["signal"] = "height_nm"
+        profile.attrs["axes"] = "x_um"
+        profile.create_dataset("title", data="first line of each pass: height vs stage X")
+        profile["height_nm"] = entry[line_group(0, 0)]["height_nm"]
+        profile["x_um"] = entry[line_group(0, 0)]["x_um"]
+        if scan.passes > 1:
+            profile["height_nm_with_air"] = entry[line_group(1, 0)]["height_nm"]
+            profile.attrs["auxiliary_signals"] = ["height_nm_with_air"]
+
+    return hook
+
+
+def _pixels(scan: grating_scan.ScanPlan) -> int:
+    samples = scan.line_duration_s * 200_000
+    return int(min(IMAGE_PIXELS, max(16, samples // 4)))
+
+
+def run_scan(
+    config: RigConfig,
+    values: dict[str, float],
+    out: str | Path,
+    *,
+    lines: int = 1,
+    compare_air_pa: float = 0.0,
+    cantilever: str = "stiff",
+    sample: str = "grating",
+    seed: int | None = None,
+    backend: str | None = None,
+    calibration_dir: Path | None = None,
+    accept_calibration: bool = False,
+    progress: Callable[[str], None] | None = None,
+    warn: Callable[[str], None] | None = None,
+    x_scale_override: float | None = None,
+    protocol: str = grating_scan.NAME,
+) -> RunOutcome[ScanResult]:
+    """`x_scale_override`: use this X coefficient instead of the stage record's (the stage
+    calibration measures in the sensor's own units with 1.0)."""
+    from rig.calibration_check import select_records
+
+    backend = backend or config["rig"]["backend"]
+    needs_air = compare_air_pa > 0 or values["pressure"] > 0
+    needed = ("pressure-sensor", "deflection", "stage") + (("aero",) if needs_air else ())
+    use = select_records(
+        config, needed, backend=backend, calibration_dir=calibration_dir, accept_calibration=True
+    )
+    factor = use.records["aero"].values["effective_pressure_factor"] if needs_air else None
+    speed_limit = _madlib_speed_limit if backend in HARDWARE_BACKENDS else None
+    scan = grating_scan.plan(
+        values,
+        lines=lines,
+        compare_air_pa=compare_air_pa,
+        stage=None,
+        stage_ranges_um={"x": 50.0, "y": 50.0, "z": 20.0},
+        effective_pressure_factor=factor,
+        sweep_config=config["sweep"],
+        max_pressure_kpa=config["safety"]["max_pressure"],
+        speed_limit=speed_limit,
+    )
+    simulated = backend not in HARDWARE_BACKENDS
+    spec = RunSpec(
+        protocol=protocol,
+        needed_calibration=needed,
+        plots=(PRESSURE_TRACE,),
+        default_plot="profile" if lines == 1 else "scan/pass0",
+        channels=SCAN_CHANNELS,
+        with_stage=True,
+        world_overrides={"cantilever": cantilever, "sample": sample},
+        layout_hook=_layout(scan, with_truth=simulated),
+        attrs={
+            "protocol_parameters_json": json_attr(
+                {
+                    **{f"{p.name}_{p.unit}": values[p.name] for p in grating_scan.PARAMETERS},
+                    "lines": lines,
+                    "compare_air_Pa": compare_air_pa,
+                    "cantilever": cantilever,
+                    "sample": sample,
+                }
+            ),
+        },
+    )
+
+    def body(context: RunContext) -> ScanResult:
+        x_scale = (
+            context.calibration.records["stage"].values["x_scale"]
+            if x_scale_override is None
+            else x_scale_override
+        )
+        hw = grating_scan.ScanHardware(context.loop, context.rig.stage, x_scale=x_scale)
+        world = context.rig.world
+        truth: list[np.ndarray] = []
+        if world is not None:
+            hw.on_block = lambda: truth.append(
+                np.ones(context.loop.block_samples, dtype=np.int8)
+                if world.tip.last_in_contact is None
+                else world.tip.last_in_contact.astype(np.int8)
+            )
+        pixels = _pixels(scan)
+
+        def on_line(line: grating_scan.LineData) -> None:
+            from rig.analysis import line_to_pixels
+
+            group = line_group(line.pass_index, line.line_index)
+            rf = context.run_file
+            rf.append_to(f"{group}/time_s", line.time_s)
+            rf.append_to(f"{group}/x_um", line.x_um)
+            rf.append_to(f"{group}/height_nm", (line.height_m * 1e9).astype(np.float32))
+            if truth:
+                blocks = np.concatenate(truth)
+                start = line.first_sample - (context.loop.daq.samples_acquired - blocks.size)
+                rf.append_to(
+                    f"{group}/tip_in_contact_truth", blocks[start : start + line.time_s.size]
+                )
+                line.true_in_contact = blocks[start : start + line.time_s.size].astype(bool)
+                truth.clear()
+            row = line_to_pixels(
+                line.x_um * 1e-6,
+                line.height_m,
+                scan.x_start_um * 1e-6,
+                (scan.x_start_um + scan.length_um) * 1e-6,
+                pixels,
+            )
+            rf.dataset(f"scan/pass{line.pass_index}/image_nm")[line.line_index] = row * 1e9
+
+        lines_done = grating_scan.run(hw, scan, on_line, progress)
+        result = ScanResult(lines_done)
+        result.analysis = analyse(scan, lines_done)
+        context.final_attrs["analysis_json"] = json.dumps(result.analysis)
+        return result
+
+    return run_procedure(
+        config,
+        spec,
+        out,
+        body,
+        seed=seed,
+        backend=backend,
+        calibration_dir=calibration_dir,
+        accept_calibration=accept_calibration,
+        warn=warn,
+    )
+
+
+def _madlib_speed_limit(length_um: float, speed_um_s: float) -> None:
+    from drivers.errors import LimitError
+    from drivers.madlib.waveform import plan_line_scan
+
+    try:
+        plan_line_scan("x", 0.0, length_um, speed_um_s, 50.0)
+    except LimitError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def analyse(scan: grating_scan.ScanPlan, lines: list[grating_scan.LineData]) -> dict:
+    """Per pass: the first line's figures; with several lines, the image's too."""
+    from rig.analysis import analyse_image, analyse_pass, compare_with_truth, line_to_pixels
+
+    report: dict = {"passes": []}
+    for p, pressure in enumerate(scan.pass_pressures_pa):
+        own = [line for line in lines if line.pass_index == p]
+        first = own[0]
+        entry: dict = {
+            "effective_pressure_pa": pressure,
+            "line_pressure_kpa": scan.line_pressures_kpa[p],
+        }
+        try:
+            analysis = analyse_pass(first.time_s, first.x_um * 1e-6, first.height_m)
+            entry["first_line"] = analysis.as_dict()
+            truth = getattr(first, "true_in_contact", None)
+            if truth is not None:
+                agreement = compare_with_truth(analysis.contact, truth)
+                entry["contact_truth"] = {
+                    "true_out_of_contact_samples": int(agreement.true_out_samples),
+                    "detected_out_of_contact_samples": int(agreement.detected_out_samples),
+                    "fraction_detected": _num(agreement.fraction_detected),
+                    "false_alarm_fraction": _num(agreement.false_alarm_fraction),
+                }
+        except ValueError as exc:
+            entry["first_line"] = {"error": str(exc)}
+        if len(own) > 1:
+            pixels = _pixels(scan)
+            x0, x1 = scan.x_start_um * 1e-6, (scan.x_start_um + scan.length_um) * 1e-6
+            image = np.array(
+                [line_to_pixels(ln.x_um * 1e-6, ln.height_m, x0, x1, pixels) for ln in own]
+            )
+            from rig.analysis import pixel_centres_m
+
+            try:
+                entry["image"] = analyse_image(pixel_centres_m(x0, x1, pixels), image).as_dict()
+            except ValueError as exc:
+                entry["image"] = {"error": str(exc)}
+        report["passes"].append(entry)
+    return report
+
+
+def _num(value: float) -> float | None:
+    return None if value != value else float(value)
