@@ -1,4 +1,5 @@
-"""The exact stepping kernel (compiled with numba; `.py_func` is the same code, interpreted).
+"""The exact stepping kernel, compiled with numba (exact.pure_kernel() loads the same source
+again without numba: the interpreted, pure-numpy path the tests compare against).
 
 Per contact state the system is linear and time-invariant with B = alpha C, so in the modes
 of (C, A) each coordinate obeys  xi'' + alpha w^2 xi' + w^2 xi = g0 + g1 tau  over a step on
@@ -33,16 +34,13 @@ import math
 
 import numpy as np
 
-try:
-    from numba import njit
-except ImportError:  # numba is a dependency; this keeps the pure path importable without it
+if globals().get("_FORCE_PURE", False):  # set by exact.pure_kernel(): the interpreted copy
 
     def njit(*args, **kwargs):
-        def wrap(func):
-            func.py_func = func
-            return func
+        return lambda func: func
 
-        return wrap
+else:
+    from numba import njit
 
 
 EVENT_TIME_TOLERANCE = 1e-12  # relative to the step length
@@ -181,7 +179,11 @@ def _is_switched(kind, value):
 
 @njit(cache=True)
 def _find_root(kind, flip, s, phi, w2s, alpha, g0, g1, lo, hi, f_lo, f_hi, xi, xid, d0, d1, work):
-    """Illinois bracketing: returns the end of the final bracket on the switched side."""
+    """Illinois bracketing: returns the end of the final bracket on the switched side.
+
+    (A safeguarded Newton was tried: no faster on these indicators, whose fast-mode
+    transients make them far from linear, and it could pick a later of several roots.)
+    """
     tol = EVENT_TIME_TOLERANCE * (hi - lo)
     side = 0
     for _ in range(200):
@@ -450,25 +452,36 @@ def _interior_switch(kind, s, phi, w2s, alpha, g0, g1, tau, xi, xid, xi_e, xid_e
     _tip_kinematics(s, phi, w2s, alpha, g0, g1, 0.0, xi, xid, d0, d1, pk)
     p_start = pk[0]
     dp_start = pk[1]
+    c_start = pk[0] + alpha * pk[1]
     dc_start = pk[1] + alpha * pk[2]
     _tip_kinematics(s, phi, w2s, alpha, g0, g1, tau, xi_e, xid_e, d0, d1, pk)
     p_end = pk[0]
     dp_end = pk[1]
+    c_end = pk[0] + alpha * pk[1]
     dc_end = pk[1] + alpha * pk[2]
     args = (s, phi, w2s, alpha, g0, g1)
+    # Before any root finding: an extremum inside the step cannot reach beyond the point
+    # where the end tangents cross (exact for a convex/concave arc), which settles almost
+    # every step cheaply.
     if kind == 0:
         # in contact: an interior minimum of c = p + alpha p'
         if dc_start < 0.0 and dc_end > 0.0:
+            if _tangent_crossing(c_start, dc_start, c_end, dc_end, tau) > 0.0:
+                return -1.0
             return _test_extremum(3, True, 0, args, 0.0, tau, xi, xid, d0, d1, -dc_start,
                                   -dc_end, work)  # fmt: skip
         return -1.0
     if p_start <= 0.0 and p_end <= 0.0:
         if dp_start > 0.0 and dp_end < 0.0:
+            if _tangent_crossing(p_start, dp_start, p_end, dp_end, tau) <= 0.0:
+                return -1.0
             return _test_extremum(2, False, 1, args, 0.0, tau, xi, xid, d0, d1, dp_start,
                                   dp_end, work)  # fmt: skip
         return -1.0
     if p_start > 0.0 and p_end > 0.0:
         if dc_start > 0.0 and dc_end < 0.0:
+            if _tangent_crossing(c_start, dc_start, c_end, dc_end, tau) <= 0.0:
+                return -1.0
             return _test_extremum(3, False, 1, args, 0.0, tau, xi, xid, d0, d1, dc_start,
                                   dc_end, work)  # fmt: skip
         return -1.0
@@ -494,6 +507,17 @@ def _interior_switch(kind, s, phi, w2s, alpha, g0, g1, tau, xi, xid, xi_e, xid_e
         return _test_extremum(2, False, 1, args, t_p, tau, xi, xid, d0, d1, dp_tp, dp_end,
                               work)  # fmt: skip
     return -1.0
+
+
+@njit(cache=True)
+def _tangent_crossing(f0, df0, f1, df1, tau):
+    """Value where the tangents at both ends of [0, tau] cross (slopes of opposite sign)."""
+    t_cross = (f1 - df1 * tau - f0) / (df0 - df1)
+    if t_cross < 0.0:
+        t_cross = 0.0
+    elif t_cross > tau:
+        t_cross = tau
+    return f0 + df0 * t_cross
 
 
 @njit(cache=True)

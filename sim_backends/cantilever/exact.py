@@ -10,12 +10,15 @@ Two ways in, one kernel (_kernel.run_kernel):
   surface height at the next N sample instants (linear in between, continuing from the last
   height of the previous call) and returns eta2 and the contact state at those instants.
 
-`compiled=False` runs the identical kernel code in the Python interpreter (`.py_func`): the
-pure-numpy path the tests compare the compiled path against.
+`compiled=False` runs the identical kernel source in the Python interpreter (`pure_kernel()`),
+the pure-numpy path the tests compare the compiled path against.
 """
 
 from __future__ import annotations
 
+import functools
+import importlib.util
+import types
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,8 +55,20 @@ class KernelModel:
         )
 
 
+@functools.cache
+def pure_kernel() -> types.ModuleType:
+    """_kernel.py executed again without numba: every function interpreted by Python."""
+    spec = importlib.util.spec_from_file_location(
+        "sim_backends.cantilever._kernel_pure", _kernel.__file__
+    )
+    module = importlib.util.module_from_spec(spec)
+    module._FORCE_PURE = True
+    spec.loader.exec_module(module)
+    return module
+
+
 def _kernel_function(compiled: bool):
-    return _kernel.run_kernel if compiled else _kernel.run_kernel.py_func
+    return _kernel.run_kernel if compiled else pure_kernel().run_kernel
 
 
 def _run(
