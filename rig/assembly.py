@@ -101,6 +101,7 @@ def _open_stage(config: RigConfig, backend: str, rig: AssembledRig, stack) -> St
     if rig.world is not None:
         from sim_backends.world_stage_device import WorldStageDevice
 
+        rig.world.tip.warm_up()  # a run that moves the sample will reach the dynamic model
         stage = WorldStageDevice(rig.world, park_z_um=park_z_um)
     else:
         from drivers.madlib import MadlibStage

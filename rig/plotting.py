@@ -97,7 +97,7 @@ def plot_scan(run_path: Path, png_path: Path) -> Path:
         ax.legend(loc="upper right")
     for i, (pressure, x, y, image) in enumerate(images, start=1):
         ax = axes[i, 0]
-        levelled = image - np.nanmedian(image, axis=1, keepdims=True)
+        levelled = image - np.nanpercentile(image, 5, axis=1, keepdims=True)  # trench = 0
         mesh = ax.imshow(
             levelled,
             aspect="auto",
@@ -107,7 +107,7 @@ def plot_scan(run_path: Path, png_path: Path) -> Path:
         )
         ax.set_xlabel("X (µm)")
         ax.set_ylabel("Y (µm)")
-        ax.set_title(f"image, {pressure:g} Pa (line-levelled)")
+        ax.set_title(f"image, {pressure:g} Pa (each line's lower level at 0)")
         fig.colorbar(mesh, ax=ax, label="height (nm)")
     png_path = Path(png_path)
     fig.savefig(png_path, dpi=110)

@@ -161,7 +161,10 @@ def run_scan(
             if x_scale_override is None
             else x_scale_override
         )
-        hw = grating_scan.ScanHardware(context.loop, context.rig.stage, x_scale=x_scale)
+        y_scale = context.calibration.records["stage"].values["y_scale"]
+        hw = grating_scan.ScanHardware(
+            context.loop, context.rig.stage, x_scale=x_scale, y_scale=y_scale
+        )
         world = context.rig.world
         truth: list[np.ndarray] = []
         if world is not None:

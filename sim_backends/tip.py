@@ -52,6 +52,13 @@ class Tip:
         self.last_in_contact: np.ndarray | None = None
         """Per sample of the last block: the model's contact state (None: quasi-static)."""
 
+    def warm_up(self) -> None:
+        """Compile the dynamic model now (numba: seconds the first time in a process), so
+        the first contact inside a run does not stall the control loop."""
+        from sim_backends.cantilever.exact import CantileverSimulator
+
+        CantileverSimulator(self.model).advance(np.zeros(4), 0.0, self.sample_period_s)
+
     @property
     def dynamic(self) -> bool:
         return self._simulator is not None

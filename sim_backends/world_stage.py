@@ -1,9 +1,11 @@
 """The Nano-M350 inside the simulated world: closed-loop axes on the DAQ sample clock.
 
 Each axis follows its set-point as a first-order closed loop (time constant from
-sim_backends.sim_stage's parameters: no vendor bandwidth figure is known). A set-point is
-either held or ramped at constant speed (a hardware-timed line); commands take effect at
-the sample the world has reached when they are given. Exact per sample, so the result
+sim_backends.sim_stage's parameters: no vendor bandwidth figure is known), with the
+waveform's velocity fed forward so a constant-speed line is followed without lag (an
+idealisation: the real stage's tracking at high speed is not known). A set-point is either
+held or ramped at constant speed (a hardware-timed line); commands take effect at the
+sample the world has reached when they are given. Exact per sample, so the result
 does not depend on how the clock is cut into blocks.
 
 The stage's own sensor is what its loop regulates, so the sensor reads the set-point
@@ -90,11 +92,12 @@ class _Axis:
             u_prev = self.u0_um + self.rate_um_per_s * (
                 min(max(t_prev, self.t0_s), self.t_end_s) - self.t0_s
             )
-            # x' = (u - x)/tau with u = u_prev + slope (t - t_prev): exact solution
+            # x' = (u - x)/tau + u' (the controller feeds the waveform's velocity forward,
+            # so a ramp is followed without lag and only set-point jumps relax with tau):
+            # with u = u_prev + slope (t - t_prev) the error decays as exp(-t/tau)
             elapsed = t - t_prev
             decay = np.exp(-elapsed / self.tau_s)
-            lag = slope * self.tau_s
-            out_um[a:b] = u_prev + slope * elapsed - lag + (x0 - u_prev + lag) * decay
+            out_um[a:b] = u_prev + slope * elapsed + (x0 - u_prev) * decay
             x0, t_prev = float(out_um[b - 1]), float(t[-1])
         self.position_um = x0
 

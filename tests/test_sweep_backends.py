@@ -36,9 +36,12 @@ def test_nidaqmx_sim_backend_agrees_within_noise(tmp_path, reference):
     # the same world and seed behind the real nidaqmx client; the counter makes whole
     # 10 ns ticks (sub-tick duty changes are not re-sent), so the loops differ slightly
     steps = sweep(tmp_path, "nidaqmx-sim")
-    assert np.abs(column(steps, "mean_pressure_kpa") - column(reference, "mean_pressure_kpa"))[
-        1:
-    ].max() < 0.01
+    assert (
+        np.abs(column(steps, "mean_pressure_kpa") - column(reference, "mean_pressure_kpa"))[
+            1:
+        ].max()
+        < 0.01
+    )
     assert column(steps, "std_pressure_kpa") == pytest.approx(
         column(reference, "std_pressure_kpa"), rel=0.05
     )

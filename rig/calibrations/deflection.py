@@ -6,8 +6,10 @@ contact the tip follows the sample (constant compliance), so the slope of volts 
 Z is the sensitivity the scans need to turn deflection into height. The fit uses the
 whole push and return, both in contact; the record keeps the fit's residual.
 
-The uncertainty (expanded, k = 3) is the fit's; the Z monitor's own scale is taken as the
-stage's (a Z calibration against a step-height standard would tighten it).
+The uncertainty (expanded, k = 3) combines the fit's, half the difference between the
+extend and retract branches, and the Z monitor's ADC quantisation over the indent; the Z
+monitor's own scale is taken as exact (a Z calibration against a step-height standard
+would be needed to include it).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from drivers.usb6361_spec import ai_code_width_v, ai_range_for
 from rig.calibrations.pressure_zero import COVERAGE_FACTOR
 from rig.config import RigConfig
 from rig.errors import RunFailed, UsageError
@@ -72,33 +75,49 @@ def run_deflection(
         z0 = grating_scan.engage(hw, scan)
         if z0 + indent_um > ranges["z"]:
             raise RunFailed(f"no room for a {indent_um:g} um indent above Z = {z0:.3f} um")
-        z_um, volts = [], []
+        branches = []
         for start, stop in ((z0, z0 + indent_um), (z0 + indent_um, z0)):
+            z_um, volts = [], []
             stage.start_line_scan("z", start, stop, speed_um_s)
             for _ in range(math.ceil(indent_um / speed_um_s / loop.dt_s) + 1):
                 loop.step()
                 z_um.append(loop.last_block_v[z_index] * z_um_per_v)
                 volts.append(loop.last_block_v[d_index].copy())
             stage.wait_line_scan()
+            branches.append((np.concatenate(z_um), np.concatenate(volts)))
         hw.wait_at(z=0.0, tolerance_um=0.05)
-        z = np.concatenate(z_um)
-        v = np.concatenate(volts)
         from rig.analysis import compliance_sensitivity_nm_per_v
 
-        # the contact part: where the sample is above the engage point (the ramp itself)
-        keep = z >= z0 + 0.05 * indent_um
-        try:
-            fit = compliance_sensitivity_nm_per_v(z[keep] * 1e-6, v[keep])
-        except ValueError as exc:
-            raise RunFailed(f"no deflection calibration stored: {exc}") from exc
+        fits = []
+        joined = tuple(np.concatenate(parts) for parts in zip(*branches, strict=True))
+        for z, v in (*branches, joined):
+            # the contact part: the ramp above the engage point
+            keep = z >= z0 + 0.05 * indent_um
+            try:
+                fits.append(compliance_sensitivity_nm_per_v(z[keep] * 1e-6, v[keep]))
+            except ValueError as exc:
+                raise RunFailed(f"no deflection calibration stored: {exc}") from exc
+        extend, retract, both = fits
+        # extend and retract disagree by more than their noise on real rigs (piezo
+        # hysteresis, drift); half their difference is a systematic part of the uncertainty
+        hysteresis = abs(extend.sensitivity_nm_per_v - retract.sensitivity_nm_per_v) / 2
+        # the Z monitor moves in ADC codes (0.6 nm on the ±10 V range), finer than its own
+        # noise, so its staircase is not averaged away: one code's rectangular spread
+        # over the indent bounds what that does to the slope
+        z_channel = next(c for c in context.config.channels if c.name == "stage_z_signal")
+        code_um = ai_code_width_v(ai_range_for(z_channel.min_v, z_channel.max_v)) * z_um_per_v
+        quantisation = both.sensitivity_nm_per_v * code_um / math.sqrt(12) / indent_um
+        uncertainty = math.sqrt(both.uncertainty_nm_per_v**2 + hysteresis**2 + quantisation**2)
         return {
-            "sensitivity_nm_per_v": fit.sensitivity_nm_per_v,
-            "uncertainty_nm_per_v": COVERAGE_FACTOR * fit.uncertainty_nm_per_v,
-            "slope_v_per_um": fit.slope_v_per_m * 1e-6,
-            "fit_residual_rms_v": fit.residual_rms_v,
+            "sensitivity_nm_per_v": both.sensitivity_nm_per_v,
+            "uncertainty_nm_per_v": COVERAGE_FACTOR * uncertainty,
+            "extend_sensitivity_nm_per_v": extend.sensitivity_nm_per_v,
+            "retract_sensitivity_nm_per_v": retract.sensitivity_nm_per_v,
+            "slope_v_per_um": both.slope_v_per_m * 1e-6,
+            "fit_residual_rms_v": both.residual_rms_v,
+            "z_monitor_code_um": code_um,
             "engaged_z_um": z0,
             "indent_um": indent_um,
-            "samples": int(keep.sum()),
         }
 
     return run_procedure(
@@ -119,4 +138,5 @@ class _Hardware(grating_scan.ScanHardware):
     def __init__(self, loop, stage) -> None:
         self.loop = loop
         self.stage = stage
+        self.x_scale = self.y_scale = 1.0
         self.on_block = None

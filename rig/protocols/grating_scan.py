@@ -186,10 +186,15 @@ class LineData:
 class ScanHardware:
     """What the scan needs of the rig: the loop, the stage and the stage X signal scale."""
 
-    def __init__(self, loop: PressureLoop, stage: Stage, *, x_scale: float) -> None:
+    def __init__(
+        self, loop: PressureLoop, stage: Stage, *, x_scale: float, y_scale: float = 1.0
+    ) -> None:
+        """`x_scale`, `y_scale`: the stage calibration's true travel / sensor travel. The
+        plan is in true µm; the stage is commanded in its sensor's µm (true / scale)."""
         self.loop = loop
         self.stage = stage
         self.x_scale = x_scale
+        self.y_scale = y_scale
         self.x_index = loop.channel_index("stage_x_signal")
         self.x_um_per_v = stage.axis_ranges_um["x"] / 10.0  # monitor: 0..10 V over the range
         self.on_block: Callable[[], None] | None = None
@@ -224,7 +229,7 @@ def engage(hw: ScanHardware, scan: ScanPlan) -> float:
     baseline_um = loop.step().displacement_um
     z = hw.stage.position_um()["z"]
     z_top = hw.stage.axis_ranges_um["z"]
-    x0 = scan.x_start_um
+    x0 = scan.x_start_um / hw.x_scale
     while z < scan.expected_surface_z_um - scan.engage_slow_gap_um:  # far: coarse steps
         z = min(z + scan.coarse_step_um, z_top)
         hw.stage.move_to(wait=False, z=z)
@@ -277,7 +282,11 @@ def run(
 ) -> list[LineData]:
     loop = hw.loop
     loop.zero(scan.zero_time_s)
-    hw.wait_at(x=scan.x_start_um, y=scan.y_positions_um[0], tolerance_um=scan.settle_tolerance_um)
+    hw.wait_at(
+        x=scan.x_start_um / hw.x_scale,
+        y=scan.y_positions_um[0] / hw.y_scale,
+        tolerance_um=scan.settle_tolerance_um,
+    )
     z_engaged = engage(hw, scan)
     if progress:
         progress(f"engaged at Z = {z_engaged:.3f} um (t = {loop.time_s:.3f} s)")
@@ -297,7 +306,11 @@ def run(
                 what=f"the air for pass {pass_index}",
             )
         for line_index, y in enumerate(scan.y_positions_um):
-            hw.wait_at(x=scan.x_start_um, y=y, tolerance_um=scan.settle_tolerance_um)
+            hw.wait_at(
+                x=scan.x_start_um / hw.x_scale,
+                y=y / hw.y_scale,
+                tolerance_um=scan.settle_tolerance_um,
+            )
             line = acquire_line(hw, scan, pass_index, line_index, y)
             on_line(line)
             lines.append(line)
@@ -314,7 +327,8 @@ def acquire_line(hw: ScanHardware, scan: ScanPlan, pass_index: int, line_index: 
     loop = hw.loop
     stop = scan.x_start_um + scan.length_um
     first_sample = loop.daq.samples_acquired
-    hw.stage.start_line_scan("x", scan.x_start_um, stop, scan.speed_um_s)
+    scale = hw.x_scale
+    hw.stage.start_line_scan("x", scan.x_start_um / scale, stop / scale, scan.speed_um_s / scale)
     blocks = math.ceil(scan.line_duration_s / loop.dt_s) + 1
     n = loop.block_samples
     x_um = np.empty(blocks * n)
