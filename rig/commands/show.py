@@ -59,6 +59,10 @@ def read_summary(path: Path) -> dict:
                 {name: _plain(values[i]) for name, values in columns.items()} for i in range(count)
             ]
         summary["file_size_bytes"] = path.stat().st_size
+        if "analysis_json" in f.attrs:
+            import json as _json
+
+            summary["analysis"] = _json.loads(f.attrs["analysis_json"])
     return summary
 
 
@@ -81,10 +85,16 @@ def run(args) -> int:
 
     summary = read_summary(args.file)
     png = None
-    if not args.no_plot and summary.get("protocol") == "pressure-sweep":
+    protocol = summary.get("protocol", "")
+    if not args.no_plot and "steps" in summary:
         from rig.plotting import plot_sweep
 
         png = plot_sweep(args.file, args.file.with_suffix(".png"))
+        summary["plot"] = str(png)
+    elif not args.no_plot and protocol in ("grating-scan", "calibrate-stage"):
+        from rig.plotting import plot_scan
+
+        png = plot_scan(args.file, args.file.with_suffix(".png"))
         summary["plot"] = str(png)
     if args.json:
         print(json.dumps(summary, indent=2))
@@ -101,6 +111,10 @@ def run(args) -> int:
             {k: (float("nan") if v is None else v) for k, v in s.items()} for s in summary["steps"]
         ]
         print(format_table(steps))
+    if summary.get("analysis"):
+        from rig.commands.scan import format_report
+
+        print(format_report(summary["analysis"]))
     if png:
         print(f"plot: {png}", file=sys.stderr)
     return 0
