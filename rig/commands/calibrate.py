@@ -154,19 +154,7 @@ def run_pressure_zero_command(args) -> int:
         calibration_dir=args.calibration_dir,
     )
     _require_complete(outcome)
-    from rig.calibration_check import select_records
-
-    previous = (
-        select_records(
-            config,
-            ("pressure-sensor",),
-            backend=outcome_backend(args, config),
-            calibration_dir=args.calibration_dir,
-            accept_calibration=True,
-        )
-        .records["pressure-sensor"]
-        .values
-    )
+    previous = _current_records(args, config, ("pressure-sensor",))["pressure-sensor"].values
     values = {
         **outcome.result,
         "sensitivity_per_kpa": previous["sensitivity_per_kpa"],
@@ -184,8 +172,17 @@ def run_pressure_zero_command(args) -> int:
     return _report(args, record, outcome)
 
 
-def outcome_backend(args, config) -> str:
-    return args.backend or config["rig"]["backend"]
+def _current_records(args, config, kinds: tuple[str, ...]) -> dict:
+    """The records a new one builds on (their values are carried over or combined)."""
+    from rig.calibration_check import select_records
+
+    return select_records(
+        config,
+        kinds,
+        backend=args.backend or config["rig"]["backend"],
+        calibration_dir=args.calibration_dir,
+        accept_calibration=True,
+    ).records
 
 
 def run_aero_command(args) -> int:
@@ -204,15 +201,7 @@ def run_aero_command(args) -> int:
         progress=_progress,
     )
     _require_complete(outcome)
-    from rig.calibration_check import select_records
-
-    records = select_records(
-        config,
-        ("pressure-sensor", "deflection"),
-        backend=outcome_backend(args, config),
-        calibration_dir=args.calibration_dir,
-        accept_calibration=True,
-    ).records
+    records = _current_records(args, config, ("pressure-sensor", "deflection"))
     record_values, fit = aero_values(outcome.result, records, args.cantilever)
     steps = outcome.result
     record = _store_new_record(
@@ -265,7 +254,6 @@ def run_deflection_command(args) -> int:
 
 
 def run_stage_command(args) -> int:
-    from rig.calibration_check import select_records
     from rig.calibrations.stage import run_stage_calibration, stage_values
     from rig.protocols import grating_scan
 
@@ -284,17 +272,7 @@ def run_stage_command(args) -> int:
         calibration_dir=args.calibration_dir,
     )
     _require_complete(outcome)
-    previous = (
-        select_records(
-            config,
-            ("stage",),
-            backend=outcome_backend(args, config),
-            calibration_dir=args.calibration_dir,
-            accept_calibration=True,
-        )
-        .records["stage"]
-        .values
-    )
+    previous = _current_records(args, config, ("stage",))["stage"].values
     record_values = stage_values(outcome, values["pitch"], values["pitch_uncertainty"], previous)
     record = _store_new_record(
         args,
