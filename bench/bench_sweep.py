@@ -23,7 +23,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from rig.config import load_config  # noqa: E402
+from rig.config import CHANNEL_NAMES, load_config  # noqa: E402
 from rig.parameters import parse_all  # noqa: E402
 from rig.protocols import pressure_sweep  # noqa: E402
 from rig.sweep_run import run_sweep  # noqa: E402
@@ -33,12 +33,13 @@ from sim_backends.world import SimWorld  # noqa: E402
 
 def world_only(config, simulated_s: float) -> float:
     world = SimWorld(seed=0)
-    daq = SimulatedAnalogInput(world, config.channels)
+    channels = config.channels_named(CHANNEL_NAMES)  # what a sweep acquires
+    daq = SimulatedAnalogInput(world, channels)
     pwm = SimulatedPwm(world)
     daq.start()
     pwm.start()
     pwm.set_duty(0.7)
-    block = np.empty((len(config.channels), config.block_samples))
+    block = np.empty((len(channels), config.block_samples))
     blocks = int(simulated_s * config["daq"]["sample_rate"] / config.block_samples)
     start = time.perf_counter()
     for _ in range(blocks):
