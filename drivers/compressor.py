@@ -7,8 +7,14 @@ plant without a dead band, and the maximum duty is a hard limit the controller c
 
 from __future__ import annotations
 
-from drivers.errors import LimitError
+import threading
+
+from drivers.errors import DeviceError, LimitError
 from drivers.interfaces import PwmOutput
+
+
+class CompressorTripped(DeviceError):
+    """A safety trip switched the pump off; it stays off until the run ends."""
 
 
 class Compressor:
@@ -24,6 +30,10 @@ class Compressor:
         self.stall_duty_fraction = stall_duty_fraction
         self.max_duty_fraction = max_duty_fraction
         self.drive_fraction = 0.0
+        self.tripped_because = ""
+        # the control loop and the watchdog thread both command the pump: one at a time,
+        # and a trip latches so a late write from the loop cannot switch it back on
+        self._lock = threading.Lock()
 
     def duty_for(self, drive_fraction: float) -> float:
         if not 0.0 <= drive_fraction <= 1.0:
@@ -34,21 +44,38 @@ class Compressor:
         return self.stall_duty_fraction + drive_fraction * span
 
     def start(self) -> None:
-        self.pwm.start()
-        self.drive_fraction = 0.0
+        with self._lock:
+            self.pwm.start()
+            self.drive_fraction = 0.0
 
     def set_drive(self, drive_fraction: float) -> float:
-        """Set the drive (0 = off, 1 = max duty); returns the duty now at the pump."""
+        """Set the drive (0 = off, 1 = max duty); returns the duty now at the pump.
+
+        After a trip every call keeps the pump off and raises `CompressorTripped`.
+        """
         duty = self.duty_for(drive_fraction)
-        self.pwm.set_duty(duty)
-        self.drive_fraction = drive_fraction
+        with self._lock:
+            if self.tripped_because:
+                self.pwm.safe_off()
+                raise CompressorTripped(f"compressor is off: {self.tripped_because}")
+            self.pwm.set_duty(duty)
+            self.drive_fraction = drive_fraction
         return duty
+
+    def trip(self, reason: str) -> None:
+        """Pump off, latched: for safety trips, from any thread."""
+        with self._lock:
+            self.tripped_because = reason
+            self.drive_fraction = 0.0
+            self.pwm.safe_off()
 
     def off(self) -> None:
         """Pump off. Safe to call at any time, from any state, more than once."""
-        self.drive_fraction = 0.0
-        self.pwm.safe_off()
+        with self._lock:
+            self.drive_fraction = 0.0
+            self.pwm.safe_off()
 
     def close(self) -> None:
-        self.drive_fraction = 0.0
-        self.pwm.close()
+        with self._lock:
+            self.drive_fraction = 0.0
+            self.pwm.close()

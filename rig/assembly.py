@@ -173,7 +173,10 @@ def _counter_pwm(config: RigConfig, session, stack: contextlib.ExitStack) -> Pwm
 def _serial_board(config: RigConfig, port: str, stack: contextlib.ExitStack) -> PwmOutput:
     from drivers.pwm_board import SerialPwmBoard
 
-    board = SerialPwmBoard(port)
+    # the board's own watchdog gets the rig's timeout (ms): commands stop, pump stops
+    board = SerialPwmBoard(
+        port, watchdog_ms=max(1, round(config["safety"]["watchdog_timeout"] * 1e3))
+    )
     board.open()
     stack.callback(board.close)
     return board

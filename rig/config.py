@@ -309,7 +309,11 @@ def _read_sim(sim: Any, problems: list[str]) -> tuple[int, dict[str, float]]:
         problems.append(f"[sim] seed must be a whole number >= 0, got {seed!r}")
         seed = 0
     faults: dict[str, float] = {}
-    for name, value in (sim.get("faults") or {}).items():
+    given_faults = sim.get("faults") or {}
+    if not isinstance(given_faults, dict):
+        problems.append("[sim.faults] must be a table of fault times")
+        given_faults = {}
+    for name, value in given_faults.items():
         if name not in FAULT_KEYS:
             problems.append(f"unknown key [sim.faults] {name} (known: {', '.join(FAULT_KEYS)})")
             continue
@@ -328,6 +332,12 @@ def _cross_checks(values, channels, problems) -> None:
         if values["rig"]["backend"] != "pwm-board-sim":
             problems.append('[compressor] serial_port is needed when pwm = "serial-board"')
     daq, control = values["daq"], values["control"]
+    loop_period_s = 1.0 / control["loop_rate"]
+    if values["safety"]["watchdog_timeout"] < 5 * loop_period_s:
+        problems.append(
+            f"[safety] watchdog_timeout must be at least 5 loop periods "
+            f"({5 * loop_period_s:g} s at [control] loop_rate {control['loop_rate']:g} Hz)"
+        )
     if control["loop_rate"] > daq["sample_rate"] / 10:
         problems.append("[control] loop_rate must be at most a tenth of [daq] sample_rate")
     # a run acquires the core channels and at most one stage monitor signal

@@ -122,13 +122,42 @@ class PressureLoop:
         sums = np.zeros(3)
         for _ in range(blocks):
             self._read_block()
-            sums += self._block_v[[self._i_output, self._i_supply, self._i_deflection]].mean(axis=1)
+            means = self._block_v[[self._i_output, self._i_supply, self._i_deflection]].mean(axis=1)
+            output_v = self._block_v[self._i_output]
+            supply_v = self._block_v[self._i_supply]
+            self._check_safety(output_v, supply_v)
+            sums += means
             self.compressor.set_drive(0.0)  # keep writing: see step()
             self._log_block(float("nan"), float("nan"))
         mean_output_v, mean_supply_v, mean_pickup_v = sums / blocks
         self.sensor = self.sensor.zeroed(mean_output_v, mean_supply_v)
         self.pickup = self.pickup.zeroed(mean_pickup_v)
         return float(mean_output_v / mean_supply_v), float(mean_pickup_v)
+
+    def _check_safety(
+        self, output_v: np.ndarray, supply_v: np.ndarray, peak_pressure_kpa: float | None = None
+    ) -> None:
+        """Watchdog, sensor faults and overpressure on the block just read."""
+        n = output_v.shape[0]
+        time_s = self.time_s
+        self.last_supply_v = float(supply_v.sum()) / n
+        if self.watchdog is not None and self.watchdog.expired:
+            raise SafetyTrip(
+                f"loop stalled for more than {self.watchdog.timeout_s:g} s of wall time "
+                f"before t = {time_s:.3f} s; the watchdog switched the pump off"
+            )
+        if peak_pressure_kpa is None:
+            ratio_peak = float(np.max(output_v / supply_v))
+            peak_pressure_kpa = (
+                ratio_peak - self.sensor.offset_fraction
+            ) / self.sensor.sensitivity_per_kpa
+        self.safety.check(
+            self.sensor,
+            mean_output_v=float(output_v.sum()) / n,
+            mean_supply_v=self.last_supply_v,
+            peak_pressure_kpa=peak_pressure_kpa,
+            time_s=time_s,
+        )
 
     def _read_block(self) -> None:
         self.daq.read_into(self._block_v)
@@ -150,19 +179,7 @@ class PressureLoop:
         displacement *= self.pickup.sensitivity_nm_per_v * 1e-3
         time_s = self.time_s
         n = pressure.shape[0]
-        self.last_supply_v = float(supply_v.sum()) / n
-        if self.watchdog is not None and self.watchdog.expired:
-            raise SafetyTrip(
-                f"loop stalled for more than {self.watchdog.timeout_s:g} s of wall time "
-                f"before t = {time_s:.3f} s; the watchdog switched the pump off"
-            )
-        self.safety.check(
-            self.sensor,
-            mean_output_v=float(output_v.sum()) / n,
-            mean_supply_v=self.last_supply_v,
-            peak_pressure_kpa=float(pressure.max()),
-            time_s=time_s,
-        )
+        self._check_safety(output_v, supply_v, peak_pressure_kpa=float(pressure.max()))
         p_sum = float(pressure.sum())
         d_sum = float(displacement.sum())
         stats = BlockStats(

@@ -8,6 +8,17 @@ import h5py
 import numpy as np
 
 
+def free_png_path(run_path: Path) -> Path:
+    """`<run>.png` beside the run file, or `<run>-2.png`, ...: never an existing file."""
+    run_path = Path(run_path)
+    candidate = run_path.with_suffix(".png")
+    n = 2
+    while candidate.exists():
+        candidate = run_path.with_name(f"{run_path.stem}-{n}.png")
+        n += 1
+    return candidate
+
+
 def _pyplot():
     import matplotlib
 

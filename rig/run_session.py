@@ -10,6 +10,7 @@ status and the reason. No data already written is lost.
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import sys
 import threading
@@ -100,33 +101,59 @@ class RunOutcome(Generic[T]):
 
 
 def output_path(out: str | Path, protocol: str) -> Path:
-    """A folder gets a timestamped name; a file path is used as given, never overwritten."""
+    """A folder gets a timestamped name; a file path is used as given, never overwritten.
+
+    The folder is made (and must be writable) here, before any device is opened.
+    """
     out = Path(out)
     if out.suffix.lower() in (".h5", ".hdf5", ".nxs"):
         if out.exists():
             raise UsageError(f"--out {out} already exists; run files are never overwritten")
-        return out
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {out} exists and is not a folder or an .h5 file name")
-    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%S.%fZ")
-    return out / f"{protocol}-{stamp}.h5"
+        path = out
+    else:
+        if out.exists() and not out.is_dir():
+            raise UsageError(f"--out {out} exists and is not a folder or an .h5 file name")
+        stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%S.%fZ")
+        path = out / f"{protocol}-{stamp}.h5"
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"--out {out}: cannot make the folder {path.parent} ({exc})") from None
+    if not os.access(path.parent, os.W_OK):
+        raise UsageError(f"--out {out}: the folder {path.parent} is not writable")
+    return path
+
+
+STOP_SIGNALS = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGBREAK") if hasattr(signal, name)
+)
+"""Ctrl-C, SIGTERM and, on Windows, Ctrl-Break: each ends the run through the shutdown."""
 
 
 @contextlib.contextmanager
-def termination_as_abort() -> Iterator[None]:
-    """SIGTERM ends the run like Ctrl-C does: through the shutdown, with status aborted."""
+def termination_as_abort() -> Iterator[dict | None]:
+    """The first stop signal aborts the run (status aborted); any further one, arriving
+    while the shutdown puts the outputs in their safe state and closes the file, is only
+    noted: interrupting the shutdown itself would leave outputs or the file half done."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    state = {"stopping": False}
 
     def handler(signum, frame):
-        raise Aborted("stopped by SIGTERM")
+        name = signal.Signals(signum).name
+        if state["stopping"]:
+            print(f"rig: {name} noted; finishing the shutdown first", file=sys.stderr)
+            return
+        state["stopping"] = True
+        raise Aborted(f"stopped by {name}" if name != "SIGINT" else "stopped by Ctrl-C")
 
-    previous = signal.signal(signal.SIGTERM, handler)
+    previous = {sig: signal.signal(sig, handler) for sig in STOP_SIGNALS}
     try:
-        yield
+        yield state
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, old in previous.items():
+            signal.signal(sig, old)
 
 
 def sensor_and_pickup(use: CalibrationUse) -> tuple[Mpxv5050gp, OpticalPickupReadout]:
@@ -224,7 +251,7 @@ def run_procedure(
     )
     status, error, result, sim_time = "failed", "", None, 0.0
     final_attrs: dict[str, Any] = {}
-    with termination_as_abort():
+    with termination_as_abort() as stop_state:
         try:
             with assemble(
                 config,
@@ -235,7 +262,13 @@ def run_procedure(
                 world_overrides=spec.world_overrides,
             ) as rig:
                 run_file.create()
-                watchdog = LoopWatchdog(config["safety"]["watchdog_timeout"], rig.compressor.off)
+                timeout_s = config["safety"]["watchdog_timeout"]
+                watchdog = LoopWatchdog(
+                    timeout_s,
+                    lambda: rig.compressor.trip(
+                        f"the control loop stalled for more than {timeout_s:g} s"
+                    ),
+                )
                 loop = PressureLoop(
                     daq=rig.daq,
                     compressor=rig.compressor,
@@ -254,6 +287,8 @@ def run_procedure(
                         result = body(context)
                     status = "complete"
                 finally:
+                    if stop_state is not None:
+                        stop_state["stopping"] = True  # from here on: shutdown only
                     sim_time = loop.time_s
                     final_attrs.setdefault("pressure_zero_fraction", loop.sensor.offset_fraction)
                     final_attrs.setdefault("deflection_zero_v", loop.pickup.zero_v)
@@ -263,6 +298,8 @@ def run_procedure(
         except (KeyboardInterrupt, Aborted) as exc:
             status = "aborted"
             error = str(exc) or "stopped by Ctrl-C"
+            if stop_state is not None:
+                stop_state["stopping"] = True
         except (RunFailed, DeviceError) as exc:
             status, error = "failed", str(exc)
         except UsageError as exc:  # found by a body after the start: the run still failed
@@ -270,7 +307,9 @@ def run_procedure(
         except Exception as exc:
             status, error = "failed", f"{type(exc).__name__}: {exc}"
         finally:
-            if path.exists():
+            if stop_state is not None:
+                stop_state["stopping"] = True
+            if run_file.created:
                 run_file.close(status, error, {"simulated_time_s": sim_time, **final_attrs})
     return RunOutcome(path, status, error, result, sim_time, use.warnings, run_file.run_uid)
 

@@ -109,6 +109,8 @@ class RunFileWriter:
         self._file: h5py.File | None = None
         self._last_flush = time.monotonic()
         self.closed = False
+        self.created = False
+        """True once this writer made the file: only then is the file ours to close."""
 
     # -- creation -------------------------------------------------------------------
     def create(self) -> None:
@@ -116,6 +118,7 @@ class RunFileWriter:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         f = h5py.File(self.path, "x", libver="latest")
         self._file = f
+        self.created = True
         attrs = {
             "NX_class": "NXroot",
             "default": "entry",
@@ -193,6 +196,9 @@ class RunFileWriter:
             scratch = self._scratch[n] = np.empty_like(block_v)
         np.multiply(block_v, self._codes_per_v, out=scratch)
         np.rint(scratch, out=scratch)
+        # a real DAQ returns volts at or past the range ends (a shorted sensor): clip to the
+        # int16 codes rather than let the cast wrap +full scale round to -full scale
+        np.clip(scratch, -32768, 32767, out=scratch)
         done = 0
         while done < n:
             take = min(n - done, self._stage.shape[1] - self._staged)
@@ -267,7 +273,7 @@ class RunFileWriter:
         Whatever fails here, the data already flushed stays readable; the status write is
         attempted even if the last data write failed.
         """
-        if self.closed:
+        if self.closed or not self.created:
             return
         if status not in STATUSES:
             raise ValueError(f"status must be one of {STATUSES}")

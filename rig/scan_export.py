@@ -7,30 +7,37 @@ from pathlib import Path
 import h5py
 
 
-def export_scan_gwy(run_path: Path, gwy_path: Path) -> list[Path]:
-    """One .gwy per pass: `gwy_path` for the first, `<stem>-<pressure>Pa.gwy` for others.
+def gwy_paths(gwy_path: Path, pass_pressures_pa: tuple[float, ...]) -> list[Path]:
+    """One .gwy per pass: `gwy_path` for the first, `<stem>-<pressure>Pa.gwy` for others."""
+    gwy_path = Path(gwy_path)
+    suffix = gwy_path.suffix or ".gwy"
+    names = [gwy_path]
+    for pressure in pass_pressures_pa[1:]:
+        names.append(gwy_path.with_name(f"{gwy_path.stem}-{pressure:g}Pa{suffix}"))
+    return names
 
-    Heights in metres, real sizes from the stage positions; metadata names the run.
+
+def export_scan_gwy(run_path: Path, gwy_path: Path) -> list[Path]:
+    """Each pass's image to its .gwy file (names from `gwy_paths`).
+
+    Heights in metres, real sizes from the pixel grid; metadata names the run.
     """
     from rig.analysis import export_gwy
 
     written = []
     with h5py.File(run_path, "r", libver="latest", swmr=True) as f:
         scan = f["entry/scan"]
-        for i, name in enumerate(sorted(k for k in scan if k.startswith("pass"))):
+        groups = sorted(k for k in scan if k.startswith("pass"))
+        pressures = tuple(float(scan[g].attrs["effective_pressure_pa"]) for g in groups)
+        names = gwy_paths(gwy_path, pressures)
+        for i, name in enumerate(groups):
             group = scan[name]
             x, y = group["x_um"][()], group["y_um"][()]
             image_m = group["image_nm"][()].astype(float) * 1e-9
             pitch_x = (x[-1] - x[0]) / max(len(x) - 1, 1)
             pitch_y = (y[-1] - y[0]) / max(len(y) - 1, 1) if len(y) > 1 else pitch_x
-            pressure = float(group.attrs["effective_pressure_pa"])
-            path = (
-                gwy_path
-                if i == 0
-                else gwy_path.with_name(
-                    f"{gwy_path.stem}-{pressure:g}Pa{gwy_path.suffix or '.gwy'}"
-                )
-            )
+            pressure = pressures[i]
+            path = names[i]
             export_gwy(
                 path,
                 image_m,

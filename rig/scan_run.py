@@ -18,6 +18,9 @@ from rig.runfile import json_attr
 
 SCAN_CHANNELS = ("pressure_sensor_output", "sensor_supply", "deflection_signal", "stage_x_signal")
 IMAGE_PIXELS = 512
+NOMINAL_STAGE_RANGES_UM = {"x": 50.0, "y": 50.0, "z": 20.0}
+"""The paper's Nano-M350: the plan is checked against these before anything opens, and
+against the ranges the stage itself reports before it moves."""
 HARDWARE_BACKENDS = ("nidaqmx",)
 
 
@@ -35,8 +38,12 @@ def _layout(scan: grating_scan.ScanPlan, with_truth: bool):
     """The per-line groups, the image of each pass and the profile plot, made up front."""
 
     def hook(entry: h5py.Group) -> None:
+        from rig.analysis import pixel_centres_m
+
         pixels = _pixels(scan)
-        x_axis = np.linspace(scan.x_start_um, scan.x_start_um + scan.length_um, pixels)
+        x_axis = 1e6 * pixel_centres_m(
+            scan.x_start_um * 1e-6, (scan.x_start_um + scan.length_um) * 1e-6, pixels
+        )
         for p, pressure in enumerate(scan.pass_pressures_pa):
             group = entry.require_group(f"scan/pass{p}")
             group.attrs["NX_class"] = "NXdata"
@@ -87,7 +94,8 @@ def _layout(scan: grating_scan.ScanPlan, with_truth: bool):
 
 
 def _pixels(scan: grating_scan.ScanPlan) -> int:
-    samples = scan.line_duration_s * 200_000
+    """Up to 512 pixels a line, at least 4 samples each."""
+    samples = scan.line_duration_s * scan.sample_rate_hz
     return int(min(IMAGE_PIXELS, max(16, samples // 4)))
 
 
@@ -126,11 +134,12 @@ def run_scan(
         lines=lines,
         compare_air_pa=compare_air_pa,
         stage=None,
-        stage_ranges_um={"x": 50.0, "y": 50.0, "z": 20.0},
+        stage_ranges_um=NOMINAL_STAGE_RANGES_UM,
         effective_pressure_factor=factor,
         sweep_config=config["sweep"],
         max_pressure_kpa=config["safety"]["max_pressure"],
         speed_limit=speed_limit,
+        sample_rate_hz=config["daq"]["sample_rate"],
     )
     simulated = backend not in HARDWARE_BACKENDS
     spec = RunSpec(

@@ -70,6 +70,9 @@ def test_an_image_of_8_lines_measures_the_grating(tmp_path, calibrated):
         data = f["entry/scan/pass0"]
         assert data.attrs["NX_class"] == "NXdata" and data["image_nm"].shape[0] == 8
         assert np.isfinite(data["image_nm"][()]).mean() > 0.99
+        x, n = data["x_um"][()], data["image_nm"].shape[1]
+        assert x[0] == pytest.approx(20.0 + 10.0 / (2 * n))  # pixel centres, 10 µm centred
+        assert np.diff(x) == pytest.approx(10.0 / n)
 
 
 def test_at_11_2mm_s_the_unmodified_pass_loses_contact_and_both_passes_report(tmp_path, calibrated):

@@ -107,6 +107,7 @@ class MadlibStage:
 
     def close(self) -> None:
         """Release the handle. Safe to call twice and after any error; does not move."""
+        self._join_line_thread()
         handle, self._handle = self._handle, 0
         if handle > 0:
             self._library.MCL_ReleaseHandle(handle)
@@ -266,11 +267,19 @@ class MadlibStage:
             waited_ms += self.poll_interval_ms
 
     def park(self) -> None:
+        """Retract Z first and wait, then centre X and Y: an engaged tip is never dragged."""
         self._require_open()
-        target = {a: self._ranges[a] / 2.0 for a in self._axes if a != "z"}
+        self._join_line_thread()
         if "z" in self._axes:
-            target["z"] = self.park_z_um
-        self.move_to(wait=True, **target)
+            self.move_to(wait=True, z=self.park_z_um)
+        self.move_to(wait=True, **{a: self._ranges[a] / 2.0 for a in self._axes if a != "z"})
+
+    def _join_line_thread(self) -> None:
+        """A line still running owns the handle: let it finish before anything else."""
+        thread = self._line_thread
+        if thread is not None:
+            thread.join()
+            self._line_thread = None
 
     # -- line scans ----------------------------------------------------------------------
 

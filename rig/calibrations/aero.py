@@ -81,6 +81,7 @@ def run_aero(
     seed: int | None = None,
     backend: str | None = None,
     calibration_dir: Path | None = None,
+    accept_calibration: bool = False,
     warn: Callable[[str], None] | None = None,
     progress: pressure_sweep.ProgressCallback | None = None,
 ) -> RunOutcome[list[dict]]:
@@ -91,6 +92,7 @@ def run_aero(
         seed=seed,
         backend=backend,
         calibration_dir=calibration_dir,
+        accept_calibration=accept_calibration,
         progress=progress,
         warn=warn,
         protocol=NAME,

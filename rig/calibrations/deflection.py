@@ -40,6 +40,7 @@ def run_deflection(
     seed: int | None = None,
     backend: str | None = None,
     calibration_dir: Path | None = None,
+    accept_calibration: bool = False,
     warn: Callable[[str], None] | None = None,
 ) -> RunOutcome[dict]:
     if not 0.01 <= indent_um <= 2.0:
@@ -128,6 +129,7 @@ def run_deflection(
         seed=seed,
         backend=backend,
         calibration_dir=calibration_dir,
+        accept_calibration=accept_calibration,
         warn=warn,
     )
 

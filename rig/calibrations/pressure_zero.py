@@ -32,6 +32,7 @@ def run_pressure_zero(
     seed: int | None = None,
     backend: str | None = None,
     calibration_dir: Path | None = None,
+    accept_calibration: bool = False,
     warn: Callable[[str], None] | None = None,
 ) -> RunOutcome[dict]:
     if not 0.05 <= duration_s <= 600:
@@ -77,5 +78,6 @@ def run_pressure_zero(
         seed=seed,
         backend=backend,
         calibration_dir=calibration_dir,
+        accept_calibration=accept_calibration,
         warn=warn,
     )

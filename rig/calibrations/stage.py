@@ -32,6 +32,7 @@ def run_stage_calibration(
     seed: int | None = None,
     backend: str | None = None,
     calibration_dir: Path | None = None,
+    accept_calibration: bool = False,
     progress: Callable[[str], None] | None = None,
 ) -> RunOutcome[ScanResult]:
     return run_scan(
@@ -41,6 +42,7 @@ def run_stage_calibration(
         seed=seed,
         backend=backend,
         calibration_dir=calibration_dir,
+        accept_calibration=accept_calibration,
         progress=progress,
         x_scale_override=1.0,
         protocol=NAME,

@@ -135,9 +135,8 @@ def _report(args, record: CalibrationRecord, outcome) -> int:
 
 def _require_complete(outcome) -> None:
     if outcome.status != "complete":
-        raise RunFailed(
-            f"{outcome.error} (status {outcome.status}; no record stored; data in {outcome.path})"
-        )
+        where = f"data in {outcome.path}" if outcome.path.exists() else "no run file written"
+        raise RunFailed(f"{outcome.error} (status {outcome.status}; no record stored; {where})")
 
 
 def run_pressure_zero_command(args) -> int:
@@ -152,6 +151,7 @@ def run_pressure_zero_command(args) -> int:
         seed=args.seed,
         backend=args.backend,
         calibration_dir=args.calibration_dir,
+        accept_calibration=args.accept_calibration,
     )
     _require_complete(outcome)
     previous = _current_records(args, config, ("pressure-sensor",))["pressure-sensor"].values
@@ -198,6 +198,7 @@ def run_aero_command(args) -> int:
         seed=args.seed,
         backend=args.backend,
         calibration_dir=args.calibration_dir,
+        accept_calibration=args.accept_calibration,
         progress=_progress,
     )
     _require_complete(outcome)
@@ -239,6 +240,7 @@ def run_deflection_command(args) -> int:
         seed=args.seed,
         backend=args.backend,
         calibration_dir=args.calibration_dir,
+        accept_calibration=args.accept_calibration,
     )
     _require_complete(outcome)
     record = _store_new_record(
@@ -270,6 +272,7 @@ def run_stage_command(args) -> int:
         seed=args.seed,
         backend=args.backend,
         calibration_dir=args.calibration_dir,
+        accept_calibration=args.accept_calibration,
     )
     _require_complete(outcome)
     previous = _current_records(args, config, ("stage",))["stage"].values

@@ -107,8 +107,13 @@ def run(args) -> int:
     values = parse_all(grating_scan.PARAMETERS, {n: getattr(args, n) for n in names})
     compare_air = grating_scan.COMPARE_AIR.parse(args.compare_air)
     config = load_config(args.config)
-    if args.gwy is not None and args.gwy.exists():
-        raise UsageError(f"--gwy {args.gwy} already exists; files are never overwritten")
+    if args.gwy is not None:
+        from rig.scan_export import gwy_paths
+
+        passes = (0.0, compare_air) if compare_air > 0 else (values["pressure"],)
+        for path in gwy_paths(args.gwy, passes):
+            if path.exists():
+                raise UsageError(f"--gwy: {path} already exists; files are never overwritten")
     outcome = run_scan(
         config,
         values,
@@ -123,11 +128,12 @@ def run(args) -> int:
         accept_calibration=args.accept_calibration,
         progress=_progress,
     )
+    exists = outcome.path.exists()
     outputs = {}
-    if outcome.path.exists():
-        from rig.plotting import plot_scan
+    if exists:
+        from rig.plotting import free_png_path, plot_scan
 
-        outputs["plot"] = str(plot_scan(outcome.path, outcome.path.with_suffix(".png")))
+        outputs["plot"] = str(plot_scan(outcome.path, free_png_path(outcome.path)))
     if outcome.status == "complete" and args.gwy is not None:
         from rig.scan_export import export_scan_gwy
 
@@ -148,9 +154,11 @@ def run(args) -> int:
         )
     elif analysis:
         print(format_report(analysis))
-    print(f"run file: {outcome.path} ({outcome.status})", file=sys.stderr)
+    if exists:
+        print(f"run file: {outcome.path} ({outcome.status})", file=sys.stderr)
     for key, value in outputs.items():
         print(f"{key}: {value}", file=sys.stderr)
     if outcome.status != "complete":
-        raise RunFailed(f"{outcome.error} (status {outcome.status}, data kept in {outcome.path})")
+        kept = f", data kept in {outcome.path}" if exists else ", no run file was written"
+        raise RunFailed(f"{outcome.error} (status {outcome.status}{kept})")
     return 0

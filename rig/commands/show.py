@@ -87,14 +87,14 @@ def run(args) -> int:
     png = None
     protocol = summary.get("protocol", "")
     if not args.no_plot and "steps" in summary:
-        from rig.plotting import plot_sweep
+        from rig.plotting import free_png_path, plot_sweep
 
-        png = plot_sweep(args.file, args.file.with_suffix(".png"))
+        png = plot_sweep(args.file, free_png_path(args.file))
         summary["plot"] = str(png)
     elif not args.no_plot and protocol in ("grating-scan", "calibrate-stage"):
-        from rig.plotting import plot_scan
+        from rig.plotting import free_png_path, plot_scan
 
-        png = plot_scan(args.file, args.file.with_suffix(".png"))
+        png = plot_scan(args.file, free_png_path(args.file))
         summary["plot"] = str(png)
     if args.json:
         print(json.dumps(summary, indent=2))

@@ -90,7 +90,7 @@ def _json_safe(value):
 
 
 def run(args) -> int:
-    from rig.plotting import plot_sweep
+    from rig.plotting import free_png_path, plot_sweep
     from rig.sweep_run import run_sweep
 
     values = parse_all(
@@ -110,7 +110,7 @@ def run(args) -> int:
     )
     png = None
     if outcome.path.exists():
-        png = plot_sweep(outcome.path, outcome.path.with_suffix(".png"))
+        png = plot_sweep(outcome.path, free_png_path(outcome.path))
     if args.json:
         doc = {
             "run_file": str(outcome.path),
@@ -123,9 +123,13 @@ def run(args) -> int:
         print(json.dumps(doc, indent=2))
     elif outcome.result:
         print(format_table(outcome.result))
-    print(f"run file: {outcome.path} ({outcome.status})", file=sys.stderr)
+    if outcome.path.exists():
+        print(f"run file: {outcome.path} ({outcome.status})", file=sys.stderr)
     if png:
         print(f"plot:     {png}", file=sys.stderr)
     if outcome.status != "complete":
-        raise RunFailed(f"{outcome.error} (status {outcome.status}, data kept in {outcome.path})")
+        kept = (
+            f", data kept in {outcome.path}" if outcome.path.exists() else ", no run file written"
+        )
+        raise RunFailed(f"{outcome.error} (status {outcome.status}{kept})")
     return 0

@@ -85,6 +85,7 @@ class ScanPlan:
     survey_speed_um_s: float = 250.0
     expected_surface_z_um: float = 8.0
     settle_tolerance_um: float = 0.002
+    sample_rate_hz: float = 200_000.0
 
     @property
     def passes(self) -> int:
@@ -103,6 +104,7 @@ def plan(
     max_pressure_kpa: float,
     speed_limit: Callable[[float, float], None] | None = None,
     expected_surface_z_um: float = 8.0,
+    sample_rate_hz: float = 200_000.0,
 ) -> ScanPlan:
     """The checked plan; UsageError (with the limit in it) for anything the rig cannot do.
 
@@ -165,6 +167,7 @@ def plan(
         settle_hold_s=sweep_config["settle_hold"],
         max_settle_s=sweep_config["max_settle"],
         expected_surface_z_um=expected_surface_z_um,
+        sample_rate_hz=sample_rate_hz,
     )
 
 
@@ -281,6 +284,14 @@ def run(
     progress: Callable[[str], None] | None = None,
 ) -> list[LineData]:
     loop = hw.loop
+    ranges = hw.stage.axis_ranges_um
+    last_x = (scan.x_start_um + scan.length_um) / hw.x_scale
+    last_y = max(scan.y_positions_um) / hw.y_scale
+    if last_x > ranges["x"] or last_y > ranges["y"]:
+        raise RunFailed(
+            f"the scan needs X up to {last_x:g} um and Y up to {last_y:g} um, but the stage "
+            f"reports ranges of {ranges['x']:g} and {ranges['y']:g} um; nothing was moved"
+        )
     loop.zero(scan.zero_time_s)
     hw.wait_at(
         x=scan.x_start_um / hw.x_scale,
@@ -341,7 +352,7 @@ def acquire_line(hw: ScanHardware, scan: ScanPlan, pass_index: int, line_index: 
         np.multiply(block[hw.x_index], hw.x_um_per_v * hw.x_scale, out=x_um[i * n : (i + 1) * n])
         np.multiply(loop.last_displacement_um, -1e-6, out=height_m[i * n : (i + 1) * n])
     hw.stage.wait_line_scan()
-    time_s = (first_sample + 1 + np.arange(blocks * n)) / loop.daq.sample_rate_hz
+    time_s = (first_sample + np.arange(blocks * n)) / loop.daq.sample_rate_hz
     # the line is the commanded ramp's window on the sample clock; the tail is the stage
     # holding at the stop position, which is not part of the line
     keep = min(blocks * n, round(scan.line_duration_s * loop.daq.sample_rate_hz))
