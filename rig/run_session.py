@@ -293,8 +293,15 @@ def run_procedure(
                     final_attrs.setdefault("pressure_zero_fraction", loop.sensor.offset_fraction)
                     final_attrs.setdefault("deflection_zero_v", loop.pickup.zero_v)
                     problems = loop.shutdown()
+                    if rig.stage is not None:  # retract and centre while the loop is stopped
+                        try:
+                            rig.stage.park()
+                        except Exception as exc:  # recorded, never hidden
+                            problems.append(f"parking the stage failed: {exc}")
                     if problems and status == "complete":
                         status, error = "failed", "; ".join(problems)
+                    elif problems:
+                        error = f"{error}; " + "; ".join(problems)
         except (KeyboardInterrupt, Aborted) as exc:
             status = "aborted"
             error = str(exc) or "stopped by Ctrl-C"
