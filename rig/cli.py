@@ -35,7 +35,12 @@ class _ArgumentParser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _ArgumentParser(prog="rig", description=__doc__.splitlines()[0])
+    parser = _ArgumentParser(
+        prog="rig",
+        description="AFM air-stream rig: pressure sweeps, grating scans, calibrations and the "
+        "paper's cantilever model, on the simulated rig (default) or real hardware. "
+        "Values take units: --stop 20kPa, --speed 112um/s.",
+    )
     parser.add_argument("--version", action="version", version=f"rig {__version__}")
     subparsers = parser.add_subparsers(
         title="commands", dest="command", required=True, parser_class=_ArgumentParser
