@@ -15,7 +15,7 @@ from pathlib import Path
 
 from calibration.records import KINDS, CalibrationError, CalibrationRecord, store_for
 from rig.calibration_check import calibration_directory
-from rig.commands.sweep import _progress, add_common_run_options
+from rig.commands.sweep import _progress, add_common_run_options, run_options
 from rig.config import load_config
 from rig.errors import RunFailed, UsageError
 from rig.parameters import QuantityParameter, add_options, parse_all
@@ -148,10 +148,7 @@ def run_pressure_zero_command(args) -> int:
         config,
         duration_s,
         args.out,
-        seed=args.seed,
-        backend=args.backend,
-        calibration_dir=args.calibration_dir,
-        accept_calibration=args.accept_calibration,
+        **run_options(args),
     )
     _require_complete(outcome)
     previous = _current_records(args, config, ("pressure-sensor",))["pressure-sensor"].values
@@ -195,10 +192,7 @@ def run_aero_command(args) -> int:
         values,
         args.out,
         cantilever=args.cantilever,
-        seed=args.seed,
-        backend=args.backend,
-        calibration_dir=args.calibration_dir,
-        accept_calibration=args.accept_calibration,
+        **run_options(args),
         progress=_progress,
     )
     _require_complete(outcome)
@@ -237,10 +231,7 @@ def run_deflection_command(args) -> int:
         args.out,
         indent_um=values["indent"],
         speed_um_s=values["speed"],
-        seed=args.seed,
-        backend=args.backend,
-        calibration_dir=args.calibration_dir,
-        accept_calibration=args.accept_calibration,
+        **run_options(args),
     )
     _require_complete(outcome)
     record = _store_new_record(
@@ -269,10 +260,7 @@ def run_stage_command(args) -> int:
         config,
         scan_values,
         args.out,
-        seed=args.seed,
-        backend=args.backend,
-        calibration_dir=args.calibration_dir,
-        accept_calibration=args.accept_calibration,
+        **run_options(args),
     )
     _require_complete(outcome)
     previous = _current_records(args, config, ("stage",))["stage"].values

@@ -6,7 +6,7 @@ import json
 import sys
 from pathlib import Path
 
-from rig.commands.sweep import add_common_run_options
+from rig.commands.sweep import add_common_run_options, run_options
 from rig.config import load_config
 from rig.errors import RunFailed, UsageError
 from rig.parameters import add_options, parse_all
@@ -122,10 +122,7 @@ def run(args) -> int:
         compare_air_pa=compare_air,
         cantilever=args.cantilever,
         sample=args.sample,
-        seed=args.seed,
-        backend=args.backend,
-        calibration_dir=args.calibration_dir,
-        accept_calibration=args.accept_calibration,
+        **run_options(args),
         progress=_progress,
     )
     exists = outcome.path.exists()

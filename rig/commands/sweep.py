@@ -40,6 +40,16 @@ def add_common_run_options(parser) -> None:
     )
 
 
+def run_options(args) -> dict:
+    """The options every run takes, from the command line, as keyword arguments."""
+    return {
+        "seed": args.seed,
+        "backend": args.backend,
+        "calibration_dir": args.calibration_dir,
+        "accept_calibration": args.accept_calibration,
+    }
+
+
 def _seed(text: str) -> int:
     try:
         seed = int(text)
@@ -102,10 +112,7 @@ def run(args) -> int:
         config,
         values,
         args.out,
-        seed=args.seed,
-        backend=args.backend,
-        calibration_dir=args.calibration_dir,
-        accept_calibration=args.accept_calibration,
+        **run_options(args),
         progress=_progress,
     )
     png = None
