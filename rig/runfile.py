@@ -195,14 +195,19 @@ class RunFileWriter:
         if scratch is None:
             scratch = self._scratch[n] = np.empty_like(block_v)
         np.multiply(block_v, self._codes_per_v, out=scratch)
-        np.rint(scratch, out=scratch)
         # a real DAQ returns volts at or past the range ends (a shorted sensor): clip to the
         # int16 codes rather than let the cast wrap +full scale round to -full scale
-        np.clip(scratch, -32768, 32767, out=scratch)
+        np.minimum(scratch, 32767.0, out=scratch)
+        np.maximum(scratch, -32768.0, out=scratch)
         done = 0
         while done < n:
             take = min(n - done, self._stage.shape[1] - self._staged)
-            self._stage[:, self._staged : self._staged + take] = scratch[:, done : done + take]
+            # round straight into the int16 staging buffer: no intermediate copy
+            np.rint(
+                scratch[:, done : done + take],
+                out=self._stage[:, self._staged : self._staged + take],
+                casting="unsafe",
+            )
             self._staged += take
             done += take
             if self._staged == self._stage.shape[1]:

@@ -32,6 +32,8 @@ class PressureSensorParameters:
     """Amplitude of the slow supply wander (a regulator warming up)."""
     supply_drift_period_s: float = 90.0
     supply_noise_v_rms: float = 0.0003
+    """Supply noise, drawn once per block: the 1 µF decoupling filters it far below the
+    DAQ rate."""
 
 
 SENSITIVITY_PER_KPA = 0.018  # fraction of Vs per kPa (datasheet transfer function)

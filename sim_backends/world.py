@@ -100,7 +100,7 @@ class SimWorld:
         if buffers is None:
             if len(self._scratch) >= 8:  # callers use a few block sizes; never grow unbounded
                 self._scratch.clear()
-            buffers = (np.empty((8, n)), np.empty((6, n), dtype=np.float32))
+            buffers = (np.empty((8, n)), np.empty((5, n), dtype=np.float32))
             self._scratch[n] = buffers
         return buffers
 
@@ -124,9 +124,9 @@ class SimWorld:
         physics, noise = self._buffers(n)
         line_pa, sensed_pa, displacement_m, pickup_v, surface_m = physics[:5]
         stage_um = physics[5:8]
-        # one draw per block (rows: sensor, supply, pickup, stage x y z); float32 is ample
+        # one draw per block (rows: sensor, pickup, stage x y z); float32 is ample for noise
         want_stage = any(name.startswith("stage_") for name in signals)
-        self.rng.standard_normal(out=noise[: 6 if want_stage else 3], dtype=np.float32)
+        self.rng.standard_normal(out=noise[: 5 if want_stage else 2], dtype=np.float32)
         segments = self.line.advance(line_pa)
         self.pressure_sensor.sense(
             segments, self.line.decay_per_sample, self.line.powers, sensed_pa
@@ -138,7 +138,7 @@ class SimWorld:
         self.stage.advance(t0, stage_um)
         surface = self._surface_under_tip(stage_um, surface_m)
         self.tip.downward_displacement_m(line_pa, surface, displacement_m)
-        self.pickup.output_v(displacement_m, noise[2], pickup_v)
+        self.pickup.output_v(displacement_m, noise[1], pickup_v)
         for row, name in enumerate(signals):
             if name == "pressure_sensor_output":
                 out_v[row] = sensor_v
@@ -149,15 +149,16 @@ class SimWorld:
                 axis = name[len("stage_")]
                 index = "xyz".index(axis)
                 volts_per_um = STAGE_MONITOR_FULL_SCALE_V / self.params.stage.ranges_um[axis]
-                np.multiply(noise[3 + index], self.params.stage.sensor_noise_um, out=row_out)
+                np.multiply(noise[2 + index], self.params.stage.sensor_noise_um, out=row_out)
                 row_out += stage_um[index]
                 row_out *= volts_per_um
             elif name == "sensor_supply":
-                supply_row = out_v[row]
-                np.multiply(
-                    noise[1], self.params.pressure_sensor.supply_noise_v_rms, out=supply_row
+                # the supply's noise is behind the sensor's 1 µF decoupling (datasheet
+                # circuit): far below the DAQ rate, so one value per block
+                noise_v = (
+                    self.params.pressure_sensor.supply_noise_v_rms * self.rng.standard_normal()
                 )
-                supply_row += supply_v
+                out_v[row].fill(supply_v + noise_v)
             else:
                 raise KeyError(f"the simulated world has no signal {name!r}; it has {SIGNALS}")
         self.sample_index += n
