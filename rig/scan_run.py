@@ -30,8 +30,12 @@ class ScanResult:
     analysis: dict = field(default_factory=dict)
 
 
-def line_group(pass_index: int, line_index: int) -> str:
-    return f"scan/pass{pass_index}/line{line_index:03d}"
+def line_group(pass_index: int, line_index: int, retrace: bool = False) -> str:
+    return f"scan/pass{pass_index}/line{line_index:03d}{'_retrace' if retrace else ''}"
+
+
+def _image_name(retrace: bool) -> str:
+    return "image_retrace_nm" if retrace else "image_nm"
 
 
 def _layout(scan: grating_scan.ScanPlan, with_truth: bool):
@@ -53,32 +57,40 @@ def _layout(scan: grating_scan.ScanPlan, with_truth: bool):
             group.attrs["axes"] = ["y_um", "x_um"]
             group.attrs["y_um_indices"] = 0
             group.attrs["x_um_indices"] = 1
-            image = group.create_dataset(
-                "image_nm", shape=(scan.lines, pixels), dtype="f4", fillvalue=np.nan
-            )
-            image.attrs["units"] = "nm"
-            image.attrs["long_name"] = "height (nm), trace lines, unlevelled"
+            for retrace in (False, True) if scan.retrace else (False,):
+                image = group.create_dataset(
+                    _image_name(retrace),
+                    shape=(scan.lines, pixels),
+                    dtype="f4",
+                    fillvalue=np.nan,
+                )
+                image.attrs["units"] = "nm"
+                image.attrs["long_name"] = (
+                    f"height (nm), {'retrace' if retrace else 'trace'} lines, unlevelled"
+                )
             x = group.create_dataset("x_um", data=x_axis)
             x.attrs["units"] = "um"
             y = group.create_dataset("y_um", data=np.array(scan.y_positions_um))
             y.attrs["units"] = "um"
             for j, y_um in enumerate(scan.y_positions_um):
-                line = entry.create_group(line_group(p, j))
-                line.attrs["NX_class"] = "NXdata"
-                line.attrs["signal"] = "height_nm"
-                line.attrs["axes"] = "x_um"
-                line.attrs["y_um"] = y_um
-                line.attrs["speed_um_per_s"] = scan.speed_um_s
-                for name, dtype, unit in (
-                    ("time_s", "f8", "s"),
-                    ("x_um", "f8", "um"),
-                    ("height_nm", "f4", "nm"),
-                    *((("tip_in_contact_truth", "i1", ""),) if with_truth else ()),
-                ):
-                    d = line.create_dataset(
-                        name, shape=(0,), maxshape=(None,), dtype=dtype, chunks=(16_384,)
-                    )
-                    d.attrs["units"] = unit
+                for retrace in (False, True) if scan.retrace else (False,):
+                    line = entry.create_group(line_group(p, j, retrace))
+                    line.attrs["NX_class"] = "NXdata"
+                    line.attrs["signal"] = "height_nm"
+                    line.attrs["axes"] = "x_um"
+                    line.attrs["y_um"] = y_um
+                    line.attrs["speed_um_per_s"] = scan.speed_um_s
+                    line.attrs["direction"] = "-X (retrace)" if retrace else "+X (trace)"
+                    for name, dtype, unit in (
+                        ("time_s", "f8", "s"),
+                        ("x_um", "f8", "um"),
+                        ("height_nm", "f4", "nm"),
+                        *((("tip_in_contact_truth", "i1", ""),) if with_truth else ()),
+                    ):
+                        d = line.create_dataset(
+                            name, shape=(0,), maxshape=(None,), dtype=dtype, chunks=(16_384,)
+                        )
+                        d.attrs["units"] = unit
         profile = entry.create_group("profile")
         profile.attrs["NX_class"] = "NXdata"
         profile.attrs["signal"] = "height_nm"
@@ -116,6 +128,7 @@ def run_scan(
     warn: Callable[[str], None] | None = None,
     x_scale_override: float | None = None,
     protocol: str = grating_scan.NAME,
+    retrace: bool = False,
 ) -> RunOutcome[ScanResult]:
     """`x_scale_override`: use this X coefficient instead of the stage record's (the stage
     calibration measures in the sensor's own units with 1.0)."""
@@ -140,6 +153,7 @@ def run_scan(
         max_pressure_kpa=config["safety"]["max_pressure"],
         speed_limit=speed_limit,
         sample_rate_hz=config["daq"]["sample_rate"],
+        retrace=retrace,
     )
     simulated = backend not in HARDWARE_BACKENDS
     spec = RunSpec(
@@ -159,6 +173,7 @@ def run_scan(
                     "compare_air_Pa": compare_air_pa,
                     "cantilever": cantilever,
                     "sample": sample,
+                    "retrace": retrace,
                 }
             ),
         },
@@ -187,7 +202,7 @@ def run_scan(
         def on_line(line: grating_scan.LineData) -> None:
             from rig.analysis import line_to_pixels
 
-            group = line_group(line.pass_index, line.line_index)
+            group = line_group(line.pass_index, line.line_index, line.retrace)
             rf = context.run_file
             rf.append_to(f"{group}/time_s", line.time_s)
             rf.append_to(f"{group}/x_um", line.x_um)
@@ -207,7 +222,8 @@ def run_scan(
                 (scan.x_start_um + scan.length_um) * 1e-6,
                 pixels,
             )
-            rf.dataset(f"scan/pass{line.pass_index}/image_nm")[line.line_index] = row * 1e9
+            image = f"scan/pass{line.pass_index}/{_image_name(line.retrace)}"
+            rf.dataset(image)[line.line_index] = row * 1e9
 
         lines_done = grating_scan.run(hw, scan, on_line, progress)
         result = ScanResult(lines_done)
@@ -244,7 +260,8 @@ def analyse(scan: grating_scan.ScanPlan, lines: list[grating_scan.LineData]) -> 
 
     report: dict = {"passes": []}
     for p, pressure in enumerate(scan.pass_pressures_pa):
-        own = [line for line in lines if line.pass_index == p]
+        own = [line for line in lines if line.pass_index == p and not line.retrace]
+        back = [line for line in lines if line.pass_index == p and line.retrace]
         first = own[0]
         entry: dict = {
             "effective_pressure_pa": pressure,
@@ -264,6 +281,13 @@ def analyse(scan: grating_scan.ScanPlan, lines: list[grating_scan.LineData]) -> 
                 }
         except ValueError as exc:
             entry["first_line"] = {"error": str(exc)}
+        if back:
+            try:
+                entry["first_retrace"] = analyse_pass(
+                    back[0].time_s, back[0].x_um * 1e-6, back[0].height_m
+                ).as_dict()
+            except ValueError as exc:
+                entry["first_retrace"] = {"error": str(exc)}
         if len(own) > 1:
             pixels = _pixels(scan)
             x0, x1 = scan.x_start_um * 1e-6, (scan.x_start_um + scan.length_um) * 1e-6

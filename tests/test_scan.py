@@ -190,3 +190,19 @@ def test_stage_calibration_recovers_the_x_coefficient(tmp_path):
         assert outcome.status == "complete", outcome.error
         record = stage_values(outcome, 2.0, 0.0, {"y_scale": 1.0, "y_scale_uncertainty": 0.01})
         assert abs(record["x_scale"] - truth) <= record["x_scale_uncertainty"]
+
+
+def test_retrace_lines_are_recorded_back_along_x(tmp_path, calibrated):
+    values = parse_all(grating_scan.PARAMETERS, {"length": "6um"})
+    outcome = run_scan(
+        load_config(), values, tmp_path / "rt.h5", lines=2, retrace=True, calibration_dir=calibrated
+    )
+    assert outcome.status == "complete", outcome.error
+    back = outcome.result.analysis["passes"][0]["first_retrace"]
+    assert back["direction"] == -1
+    assert back["step_height_nm"] == pytest.approx(240.0, rel=0.02)
+    with h5py.File(outcome.path, "r") as f:
+        trace = f["entry/scan/pass0/line001"]["x_um"][()]
+        retrace = f["entry/scan/pass0/line001_retrace"]["x_um"][()]
+        assert trace[-1] > trace[0] and retrace[-1] < retrace[0]
+        assert f["entry/scan/pass0/image_retrace_nm"].shape == f["entry/scan/pass0/image_nm"].shape

@@ -34,6 +34,9 @@ def register(subparsers) -> None:
         default="grating",
         help="sample of the simulated rig [grating]",
     )
+    parser.add_argument(
+        "--retrace", action="store_true", help="also record each line scanned back (-X)"
+    )
     parser.add_argument("--gwy", type=Path, default=None, help="export the image to Gwyddion")
     add_common_run_options(parser)
     parser.add_argument("--json", action="store_true", help="print the analysis as JSON")
@@ -86,6 +89,14 @@ def format_report(analysis: dict) -> str:
                 f"{img.get('step_height_uncertainty_nm', float('nan')):.2f} nm, pitch "
                 f"{img.get('pitch_um', float('nan')):.4f} um"
             )
+        back = p.get("first_retrace")
+        if back and "error" not in back:
+            lost = "LOST" if back.get("contact_lost") else "kept"
+            rows.append(
+                f"{'':>4} retrace: step {_cell(back, 'step_height_nm')} nm, pitch "
+                f"{_cell(back, 'pitch_um', '8.4f')} um, bounce {_cell(back, 'bounce_nm', '7.1f')}"
+                f" nm, contact {lost}"
+            )
         truth = p.get("contact_truth")
         if truth:
             rows.append(
@@ -122,6 +133,7 @@ def run(args) -> int:
         compare_air_pa=compare_air,
         cantilever=args.cantilever,
         sample=args.sample,
+        retrace=args.retrace,
         **run_options(args),
         progress=_progress,
     )

@@ -86,6 +86,8 @@ class ScanPlan:
     expected_surface_z_um: float = 8.0
     settle_tolerance_um: float = 0.002
     sample_rate_hz: float = 200_000.0
+    retrace: bool = False
+    """Also record each line scanned back (its own group and image)."""
 
     @property
     def passes(self) -> int:
@@ -105,6 +107,7 @@ def plan(
     speed_limit: Callable[[float, float], None] | None = None,
     expected_surface_z_um: float = 8.0,
     sample_rate_hz: float = 200_000.0,
+    retrace: bool = False,
 ) -> ScanPlan:
     """The checked plan; UsageError (with the limit in it) for anything the rig cannot do.
 
@@ -168,6 +171,7 @@ def plan(
         max_settle_s=sweep_config["max_settle"],
         expected_surface_z_um=expected_surface_z_um,
         sample_rate_hz=sample_rate_hz,
+        retrace=retrace,
     )
 
 
@@ -184,6 +188,8 @@ class LineData:
     first_sample: int
     true_in_contact: np.ndarray | None = None
     """On a simulated rig: the model's contact state per sample (for checking detection)."""
+    retrace: bool = False
+    """Scanned back along -X (the tip sees the same surface; its dynamics differ)."""
 
 
 class ScanHardware:
@@ -325,6 +331,10 @@ def run(
             line = acquire_line(hw, scan, pass_index, line_index, y)
             on_line(line)
             lines.append(line)
+            if scan.retrace:  # straight back from where the trace ended
+                line = acquire_line(hw, scan, pass_index, line_index, y, retrace=True)
+                on_line(line)
+                lines.append(line)
             if progress:
                 progress(
                     f"pass {pass_index + 1}/{scan.passes} ({p_eff:g} Pa) line "
@@ -334,12 +344,23 @@ def run(
     return lines
 
 
-def acquire_line(hw: ScanHardware, scan: ScanPlan, pass_index: int, line_index: int, y: float):
+def acquire_line(
+    hw: ScanHardware,
+    scan: ScanPlan,
+    pass_index: int,
+    line_index: int,
+    y: float,
+    *,
+    retrace: bool = False,
+):
+    """One line at constant speed: trace (+X), or retrace (back from the end, -X)."""
     loop = hw.loop
-    stop = scan.x_start_um + scan.length_um
+    start, stop = scan.x_start_um, scan.x_start_um + scan.length_um
+    if retrace:
+        start, stop = stop, start
     first_sample = loop.daq.samples_acquired
     scale = hw.x_scale
-    hw.stage.start_line_scan("x", scan.x_start_um / scale, stop / scale, scan.speed_um_s / scale)
+    hw.stage.start_line_scan("x", start / scale, stop / scale, scan.speed_um_s / scale)
     blocks = math.ceil(scan.line_duration_s / loop.dt_s) + 1
     n = loop.block_samples
     x_um = np.empty(blocks * n)
@@ -357,5 +378,12 @@ def acquire_line(hw: ScanHardware, scan: ScanPlan, pass_index: int, line_index: 
     # holding at the stop position, which is not part of the line
     keep = min(blocks * n, round(scan.line_duration_s * loop.daq.sample_rate_hz))
     return LineData(
-        pass_index, line_index, y, time_s[:keep], x_um[:keep], height_m[:keep], first_sample
+        pass_index,
+        line_index,
+        y,
+        time_s[:keep],
+        x_um[:keep],
+        height_m[:keep],
+        first_sample,
+        retrace=retrace,
     )
