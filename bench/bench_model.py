@@ -5,7 +5,8 @@
    ratio, the largest tip-displacement difference and whether the contact events agree.
 2. The world's stepping path (CantileverSimulator.advance, blocks of 1000 samples at
    200 kS/s) for the stiff lever at 11.2 mm/s and at 112 um/s, both presets, with and
-   without air: simulated samples per wall second and the factor over real time.
+   without air: simulated samples per wall second and the factor over real time (best of
+   3 passes: single passes vary by +-20 % on a shared machine).
 3. The same kernel interpreted (the pure path the tests compare against), for scale.
 
 Compilation (numba, cached on disk) is done before any timing.
@@ -68,7 +69,9 @@ def exact_vs_reference(preset: str, periods: int) -> dict:
     }
 
 
-def world_rate(preset: str, speed_m_per_s: float, pressure_pa: float, seconds: float) -> dict:
+def world_rate(
+    preset: str, speed_m_per_s: float, pressure_pa: float, seconds: float, repeats: int = 3
+) -> dict:
     params = CantileverParameters.preset("stiff", preset)
     n = int(seconds * RATE_HZ)
     periods = int(np.ceil(n / RATE_HZ * speed_m_per_s / 2e-6)) + 1
@@ -76,18 +79,22 @@ def world_rate(preset: str, speed_m_per_s: float, pressure_pa: float, seconds: f
     heights = profile.height_m(np.arange(1, n + 1) / RATE_HZ)
     warm = CantileverSimulator(params, air_pressure_pa=pressure_pa)
     warm.advance(heights[:BLOCK], pressure_pa, 1 / RATE_HZ)
-    sim = CantileverSimulator(params, air_pressure_pa=pressure_pa)
     out_eta2 = np.empty(BLOCK)
     out_contact = np.empty(BLOCK, dtype=bool)
-    start = time.perf_counter()
-    for i in range(0, n, BLOCK):
-        block = heights[i : i + BLOCK]
-        if block.size == BLOCK:
-            sim.advance(block, pressure_pa, 1 / RATE_HZ, out_eta2_m=out_eta2,
-                        out_in_contact=out_contact)  # fmt: skip
-        else:
-            sim.advance(block, pressure_pa, 1 / RATE_HZ)
-    wall = time.perf_counter() - start
+
+    def one_pass():
+        nonlocal sim
+        sim = CantileverSimulator(params, air_pressure_pa=pressure_pa)
+        for i in range(0, n, BLOCK):
+            block = heights[i : i + BLOCK]
+            if block.size == BLOCK:
+                sim.advance(block, pressure_pa, 1 / RATE_HZ, out_eta2_m=out_eta2,
+                            out_in_contact=out_contact)  # fmt: skip
+            else:
+                sim.advance(block, pressure_pa, 1 / RATE_HZ)
+
+    sim = None
+    wall = _best_of(one_pass, repeats)
     return {
         "preset": preset,
         "speed": speed_m_per_s,

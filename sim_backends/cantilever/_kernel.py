@@ -13,11 +13,19 @@ cancel (damping ratios run from 0 to ~2e4 here; the fast roots reach -1e12 1/s):
 pair for strongly overdamped modes, sin/cos for underdamped ones, the power series of
 cosh(d tau) and sinh(d tau)/d near critical damping. No 8x8 matrix exponential is formed.
 
-Contact switches are located inside a step by a bracketing root finder (Illinois) on the
-contact indicator, to `EVENT_TIME_TOLERANCE` of the step, and the step is resumed in the
-other state from the switch. A switch that would open and close inside one step (a brief
-touch, a brief release) is caught by looking for an interior extremum of the indicator when
-its derivative changes sign across the step.
+Contact switches are located inside a step by a bracketing root finder on the contact
+indicator (Newton steps inside an Illinois bracket, see _find_root), to
+`EVENT_TIME_TOLERANCE` of the step, and the step is resumed in the other state from the
+switch. A switch that would open and close inside one step (a brief touch, a brief release)
+is caught by looking for an interior extremum of the indicator when its derivative changes
+sign across the step.
+
+Speed (docs/model.md, Performance): a step without a switch costs two closed-form
+propagations and the kinematics at both ends; the interior-extremum tests run out of line
+only when the cheap end tests (_may_switch_inside) cannot rule a switch out (calling the
+large function on every step cost ~3x the step itself). A root search takes ~3 evaluations
+when the root lies in the smooth part of the step and ~10 when it lies in the ns transient
+of the fast modes after a switch or a kink (Illinois alone: 12-30).
 
 The air force F1(eta1) is the only nonlinearity. Over each step it is taken as the straight
 line between F1 at the step start and F1 at the step end, the end value from a predictor step
@@ -160,12 +168,41 @@ def _indicator(kind, alpha, pk):
 
 @njit(cache=True)
 def _eval_indicator(kind, s, phi, w2s, alpha, g0, g1, tau, xi, xid, d0, d1, work):
-    coef, xi_t, xid_t, pk = work
+    """The indicator at tau; leaves p, p', p'', p''' there in work[3] (for the slope)."""
+    coef, xi_t, xid_t, pk, _ = work
     for j in range(4):
         mode_coefficients(w2s[j], alpha, tau, coef[j])
     _propagate(w2s, alpha, coef, g0, g1, tau, xi, xid, xi_t, xid_t)
-    _tip_kinematics(s, phi, w2s, alpha, g0, g1, tau, xi_t, xid_t, d0, d1, pk)
+    eta = 0.0
+    etad = 0.0
+    etadd = 0.0
+    etaddd = 0.0
+    for j in range(4):
+        acc = g0[j] + g1[j] * tau - alpha * w2s[j] * xid_t[j] - w2s[j] * xi_t[j]
+        jerk = g1[j] - alpha * w2s[j] * acc - w2s[j] * xid_t[j]
+        eta += phi[s, 2, j] * xi_t[j]
+        etad += phi[s, 2, j] * xid_t[j]
+        etadd += phi[s, 2, j] * acc
+        etaddd += phi[s, 2, j] * jerk
+    pk[0] = d0 + d1 * tau - eta
+    pk[1] = d1 - etad
+    pk[2] = -etadd
+    pk[3] = -etaddd
     return _indicator(kind, alpha, pk)
+
+
+@njit(cache=True)
+def _slope(kind, alpha, pk):
+    """d/dt of _indicator(kind) from p, p', p'', p''' (kind 1: of the smaller of p and c)."""
+    if kind == 4:
+        return pk[1]
+    if kind == 0:
+        return pk[1] + alpha * pk[2]
+    if kind == 1:
+        return pk[1] if pk[0] < pk[0] + alpha * pk[1] else pk[1] + alpha * pk[2]
+    if kind == 2:
+        return pk[2]
+    return pk[2] + alpha * pk[3]
 
 
 @njit(cache=True)
@@ -178,36 +215,120 @@ def _is_switched(kind, value):
 
 
 @njit(cache=True)
-def _find_root(kind, flip, s, phi, w2s, alpha, g0, g1, lo, hi, f_lo, f_hi, xi, xid, d0, d1, work):
-    """Illinois bracketing: returns the end of the final bracket on the switched side.
+def _newton_trial(x, f_x, df_x, lo, hi, tol):
+    """Newton step from x, aimed a quarter tolerance beyond the root it predicts (so that a
+    converged step also closes the bracket); -1 if it leaves (lo, hi) or has no slope."""
+    if not df_x != 0.0:  # zero or NaN
+        return -1.0
+    step = -f_x / df_x
+    m = x + step + (0.25 * tol if step > 0.0 else -0.25 * tol)
+    if lo < m < hi:
+        return m
+    return -1.0
 
-    (A safeguarded Newton was tried: no faster on these indicators, whose fast-mode
-    transients make them far from linear, and it could pick a later of several roots.)
+
+@njit(cache=True)
+def _find_root(
+    kind, flip, watch, s, phi, w2s, alpha, g0, g1, lo, hi, f_lo, f_hi, xi, xid, d0, d1, work
+):
+    """Bracketing root finder on [lo, hi] (f_lo unswitched, f_hi switched after the flip).
+
+    Returns the end of the final bracket on the switched side, narrower than
+    `EVENT_TIME_TOLERANCE` of the initial one. The bracket always keeps its sign change, as
+    with plain Illinois; only the trial points differ, in this order of preference:
+    1. Newton from the last point (the slope comes with each evaluation), if it stays in
+       the bracket and its step is at most half the one before last;
+    2. Newton from the other end of the bracket, if it stays in the bracket;
+    3. the largest fast-mode settling time (`work[4]`, descending) in the first quarter of
+       the bracket: after a switch or a kink a transient of a few ns can hold the root,
+       which neither Newton from the smooth part nor the secant would approach quickly;
+    4. the Illinois secant.
+
+    With watch >= 0 (the root of a derivative, to test an extremum): the contact indicator
+    of kind `watch` is tested at every trial point and the first switched one is returned,
+    else -1 once converged (as testing the extremum itself: with one extremum in the
+    bracket, the indicator crosses once between the unswitched start and any switched
+    point, and the root search that follows finds that crossing).
     """
     tol = EVENT_TIME_TOLERANCE * (hi - lo)
+    sign = -1.0 if flip else 1.0
+    ladder = work[4][s]
     side = 0
-    for _ in range(200):
+    last_is_lo = False
+    # true values and slopes at the bracket ends (f_lo, f_hi carry the Illinois weights)
+    v_lo = f_lo
+    v_hi = f_hi
+    dv_lo = math.nan
+    dv_hi = math.nan
+    step_1 = math.inf
+    step_2 = math.inf
+    for it in range(200):
         if hi - lo <= tol:
             break
-        m = hi - f_hi * (hi - lo) / (f_hi - f_lo)
-        if not (lo < m < hi):
-            m = 0.5 * (lo + hi)
-        f_m = _eval_indicator(kind, s, phi, w2s, alpha, g0, g1, m, xi, xid, d0, d1, work)
-        if flip:
-            f_m = -f_m
+        if last_is_lo:
+            x, v_x, dv_x, y, v_y, dv_y = lo, v_lo, dv_lo, hi, v_hi, dv_hi
+        else:
+            x, v_x, dv_x, y, v_y, dv_y = hi, v_hi, dv_hi, lo, v_lo, dv_lo
+        m = _newton_trial(x, v_x, dv_x, lo, hi, tol)
+        if m >= 0.0 and abs(m - x) > 0.5 * step_2:
+            m = -1.0
+        if m < 0.0:
+            m = _newton_trial(y, v_y, dv_y, lo, hi, tol)
+            if m >= 0.0:
+                step_1 = math.inf  # a fresh Newton sequence from the other end
+        if m < 0.0 and it > 0:
+            for j in range(ladder.shape[0]):
+                if lo < ladder[j] < lo + 0.25 * (hi - lo):
+                    m = ladder[j]
+                    break
+        if m < 0.0:
+            m = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+            if not (lo < m < hi):
+                m = 0.5 * (lo + hi)
+        step_2 = step_1
+        step_1 = abs(m - x)
+        f_m = sign * _eval_indicator(kind, s, phi, w2s, alpha, g0, g1, m, xi, xid, d0, d1, work)
+        if watch >= 0 and _is_switched(watch, _indicator(watch, alpha, work[3])):
+            return m
+        df_m = sign * _slope(kind, alpha, work[3])
         if _is_switched(kind, f_m):
             hi = m
             f_hi = f_m
+            v_hi = f_m
+            dv_hi = df_m
+            last_is_lo = False
             if side == 1:
                 f_lo *= 0.5
             side = 1
         else:
             lo = m
             f_lo = f_m
+            v_lo = f_m
+            dv_lo = df_m
+            last_is_lo = True
             if side == -1:
                 f_hi *= 0.5
             side = -1
-    return hi
+    return -1.0 if watch >= 0 else hi
+
+
+@njit(cache=True)
+def _settling_ladder(w2s, alpha, h, out):
+    """Times (descending, 0 = unused) by which the fast root of each strongly overdamped mode
+    has decayed by e^-40, for those that settle within a hundredth of the step h."""
+    n = 0
+    for j in range(4):
+        mu = -0.5 * alpha * w2s[j]
+        d2 = mu * mu - w2s[j]
+        if d2 > 0.0:
+            t = 40.0 / (math.sqrt(d2) - mu)
+            if t < 0.01 * h:
+                out[n] = t
+                n += 1
+    for i in range(n):  # sort descending (4 values)
+        for k in range(i + 1, n):
+            if out[k] > out[i]:
+                out[i], out[k] = out[k], out[i]
 
 
 @njit(cache=True)
@@ -251,9 +372,13 @@ def run_kernel(
     g0 = np.empty(4)
     g1 = np.empty(4)
     pk = np.empty(3)
+    pk0 = np.empty(3)
     coef = np.empty((4, 4))
     coef_std = np.empty((2, 4, 4))
-    work = (np.empty((4, 4)), np.empty(4), np.empty(4), np.empty(3))
+    ladder = np.zeros((2, 4))
+    for state in range(2):
+        _settling_ladder(w2[state], alpha, h_std, ladder[state])
+    work = (np.empty((4, 4)), np.empty(4), np.empty(4), np.empty(4), ladder)
 
     for state in range(2):
         for j in range(4):
@@ -294,7 +419,7 @@ def run_kernel(
                 ev_t[n_ev] = t
                 ev_kind[n_ev] = 1 - s
             n_ev += 1
-            s = _switch_state(s, phi, tomod, xi, xid)
+            s = _switch_state(s, phi, tomod, xi, xid, work[1], work[2])
 
         n_events_here = 0
         while remaining > 0.0:
@@ -317,13 +442,15 @@ def run_kernel(
                 _propagate(w2[s], alpha, c_step, g0, g1, remaining, xi, xid, xi_e, xid_e)
 
             kind = 0 if s == 1 else 1
+            _tip_kinematics(s, phi, w2[s], alpha, g0, g1, 0.0, xi, xid, d0, d1, pk0)
             _tip_kinematics(s, phi, w2[s], alpha, g0, g1, remaining, xi_e, xid_e, d0, d1, pk)
             f_end = _indicator(kind, alpha, pk)
             t_hi = -1.0
+            f_hi = f_end
             if n_events_here < MAX_EVENTS_PER_STEP:
                 if _is_switched(kind, f_end):
                     t_hi = remaining
-                else:
+                elif _may_switch_inside(kind, alpha, pk0, pk, remaining):
                     t_hi = _interior_switch(
                         kind,
                         s,
@@ -342,18 +469,18 @@ def run_kernel(
                         pk,
                         work,
                     )
+                    f_hi = _indicator(kind, alpha, work[3])  # work[3] is left at t_hi
             if t_hi < 0.0:
                 for j in range(4):
                     xi[j] = xi_e[j]
                     xid[j] = xid_e[j]
                 break
 
-            _tip_kinematics(s, phi, w2[s], alpha, g0, g1, 0.0, xi, xid, d0, d1, pk)
-            f_lo = _indicator(kind, alpha, pk)
-            f_hi = _eval_indicator(kind, s, phi, w2[s], alpha, g0, g1, t_hi, xi, xid, d0, d1, work)
+            f_lo = _indicator(kind, alpha, pk0)
             tau = _find_root(
                 kind,
                 False,
+                -1,
                 s,
                 phi,
                 w2[s],
@@ -381,7 +508,7 @@ def run_kernel(
                 ev_kind[n_ev] = 1 - s
             n_ev += 1
             n_events_here += 1
-            s = _switch_state(s, phi, tomod, xi, xid)
+            s = _switch_state(s, phi, tomod, xi, xid, work[1], work[2])
             t += tau
             d0 += d1 * tau
             f1a += f1s * tau
@@ -414,10 +541,9 @@ def run_kernel(
 
 
 @njit(cache=True)
-def _switch_state(s, phi, tomod, xi, xid):
-    """Re-express the modal state in the other contact state's modes (q, q' continuous)."""
-    q = np.empty(4)
-    v = np.empty(4)
+def _switch_state(s, phi, tomod, xi, xid, q, v):
+    """Re-express the modal state in the other contact state's modes (q, q' continuous);
+    q and v are scratch arrays."""
     for i in range(4):
         qi = 0.0
         vi = 0.0
@@ -436,6 +562,27 @@ def _switch_state(s, phi, tomod, xi, xid):
         xi[j] = a
         xid[j] = b
     return s_new
+
+
+@njit(cache=True)
+def _may_switch_inside(kind, alpha, pk0, pk1, tau):
+    """The cheap tests of _interior_switch: False if no switch can open and close inside the
+    step (kinematics pk0 at its start, pk1 at its end, both on the unswitched side)."""
+    p0 = pk0[0]
+    dp0 = pk0[1]
+    c0 = pk0[0] + alpha * pk0[1]
+    dc0 = pk0[1] + alpha * pk0[2]
+    p1 = pk1[0]
+    dp1 = pk1[1]
+    c1 = pk1[0] + alpha * pk1[1]
+    dc1 = pk1[1] + alpha * pk1[2]
+    if kind == 0:
+        return dc0 < 0.0 and dc1 > 0.0 and _tangent_crossing(c0, dc0, c1, dc1, tau) <= 0.0
+    if p0 <= 0.0 and p1 <= 0.0:
+        return dp0 > 0.0 and dp1 < 0.0 and _tangent_crossing(p0, dp0, p1, dp1, tau) > 0.0
+    if p0 > 0.0 and p1 > 0.0:
+        return dc0 > 0.0 and dc1 < 0.0 and _tangent_crossing(c0, dc0, c1, dc1, tau) > 0.0
+    return True  # p changes sign inside the step
 
 
 @njit(cache=True)
@@ -488,12 +635,12 @@ def _interior_switch(kind, s, phi, w2s, alpha, g0, g1, tau, xi, xid, xi_e, xid_e
     if p_start <= 0.0:
         # p rises through zero with p' >= 0, so c = alpha p' >= 0 there: a touchdown at or
         # before that root (the root finder on min(p, c) takes it from here)
-        t_p = _find_root(4, True, s, phi, w2s, alpha, g0, g1, 0.0, tau, -p_start, -p_end,
+        t_p = _find_root(4, True, -1, s, phi, w2s, alpha, g0, g1, 0.0, tau, -p_start, -p_end,
                          xi, xid, d0, d1, work)  # fmt: skip
         value = _eval_indicator(1, s, phi, w2s, alpha, g0, g1, t_p, xi, xid, d0, d1, work)
         return t_p if _is_switched(1, value) else -1.0
     # p falls through zero inside: c may have peaked above zero while p was still positive
-    t_p = _find_root(4, False, s, phi, w2s, alpha, g0, g1, 0.0, tau, p_start, p_end,
+    t_p = _find_root(4, False, -1, s, phi, w2s, alpha, g0, g1, 0.0, tau, p_start, p_end,
                      xi, xid, d0, d1, work)  # fmt: skip
     _eval_indicator(4, s, phi, w2s, alpha, g0, g1, t_p, xi, xid, d0, d1, work)
     dp_tp = work[3][1]
@@ -522,12 +669,8 @@ def _tangent_crossing(f0, df0, f1, df1, tau):
 
 @njit(cache=True)
 def _test_extremum(dkind, flip, kind, args, lo, hi, xi, xid, d0, d1, f_lo, f_hi, work):
-    """Root of the derivative (f_lo > 0 >= f_hi after the optional flip) on [lo, hi]; the
-    indicator is tested there. Returns that time if it is switched, else -1."""
+    """Searches the root of the derivative (f_lo > 0 >= f_hi after the optional flip) on
+    [lo, hi], testing the indicator at every trial point: a switched time, or -1."""
     s, phi, w2s, alpha, g0, g1 = args
-    t_ext = _find_root(dkind, flip, s, phi, w2s, alpha, g0, g1, lo, hi, f_lo, f_hi, xi, xid,
-                       d0, d1, work)  # fmt: skip
-    value = _eval_indicator(kind, s, phi, w2s, alpha, g0, g1, t_ext, xi, xid, d0, d1, work)
-    if _is_switched(kind, value):
-        return t_ext
-    return -1.0
+    return _find_root(dkind, flip, kind, s, phi, w2s, alpha, g0, g1, lo, hi, f_lo, f_hi, xi,
+                      xid, d0, d1, work)  # fmt: skip
