@@ -161,11 +161,16 @@ def _nidaq_devices(config: RigConfig, grpc_address: str | None, stack, channels)
 def _counter_pwm(config: RigConfig, session, stack: contextlib.ExitStack) -> PwmOutput:
     from drivers.nidaq import NidaqCounterPwm
 
+    timeout_s = config["safety"]["watchdog_timeout"]
+    # reset the device's timer every quarter timeout of loop iterations (the config keeps
+    # the timeout at 5 loop periods or more, so this is at least every iteration)
+    kick_every = max(1, int(timeout_s * config["control"]["loop_rate"] / 4))
     pwm = NidaqCounterPwm(
         session,
         counter=config["compressor"]["counter"],
         frequency_hz=config["compressor"]["pwm_frequency"],
-        watchdog_timeout_s=config["safety"]["watchdog_timeout"],
+        watchdog_timeout_s=timeout_s,
+        watchdog_kick_every=kick_every,
     )
     return pwm
 

@@ -15,8 +15,9 @@ DAQmx only generates duties strictly inside (0, 1), so:
 - outside 0..1 (or NaN) is refused with LimitError before anything is sent.
 
 With `watchdog_timeout_s`, the device's watchdog (watchdog.py) is armed at `start` and
-kicked by every `set_duty`; if the loop stops commanding duty for longer than that, the
-device forces this counter's output LOW on its own.
+kicked by every `watchdog_kick_every`-th `set_duty` (the loop writes once per iteration;
+the rig sets N to a quarter of the timeout in iterations); if the loop stops commanding
+duty for longer than the timeout, the device forces this counter's output LOW on its own.
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ class NidaqCounterPwm:
         *,
         watchdog_timeout_s: float | None = None,
         require_watchdog: bool = False,
+        watchdog_kick_every: int = 1,
         write_timeout_s: float = 1.0,
     ) -> None:
         from nidaqmx.constants import AcquisitionType, FrequencyUnits, Level
@@ -74,6 +76,13 @@ class NidaqCounterPwm:
         except BaseException:
             session.discard_task(self._task)
             raise
+        if watchdog_kick_every < 1:
+            raise ValueError("watchdog_kick_every must be at least 1")
+        # every write is a loop iteration: kicking every N-th one keeps the device's timer
+        # reset N times less often (one round trip each), with N set so that N loop periods
+        # stay well inside the timeout
+        self._kick_every = int(watchdog_kick_every)
+        self._writes_since_kick = 0
         self.watchdog = (
             NidaqPwmWatchdog(session, self.counter, watchdog_timeout_s, required=require_watchdog)
             if watchdog_timeout_s is not None
@@ -132,7 +141,10 @@ class NidaqCounterPwm:
                 self._written_ticks = round(self._hardware_duty(duty) * self._period_ticks)
             self._duty = duty
             if self.watchdog is not None:
-                self.watchdog.kick()
+                self._writes_since_kick += 1
+                if self._writes_since_kick >= self._kick_every:
+                    self.watchdog.kick()
+                    self._writes_since_kick = 0
         except DeviceError:
             self._try_safe_off()
             raise
