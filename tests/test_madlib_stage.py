@@ -335,3 +335,14 @@ def test_waveform_error_from_the_controller_is_raised(stage, fake):
     fake.fail_next("MCL_TriggerWaveformAcquisition", -5)
     with pytest.raises(ERROR_CLASSES[-5], match="MCL_TriggerWaveformAcquisition"):
         stage.line_scan("x", 0.0, 50.0, SCAN_SPEED_UM_S)
+
+
+def test_park_retracts_z_before_any_sideways_move(stage, fake):
+    stage.move_to(x=10.0, y=10.0, z=8.0)  # as if engaged on a sample
+    writes = fake.MCL_SingleWriteN.calls
+    before = len(writes)
+    stage.park()
+    axes = [int(call[1]) for call in writes[before:]]  # (position, axis, handle)
+    assert axes[0] == 3 and set(axes[1:]) == {1, 2}  # Z (axis 3) first, then X and Y
+    here = stage.position_um()
+    assert here["z"] == pytest.approx(0.0, abs=0.01) and here["x"] == pytest.approx(25.0, abs=0.01)
