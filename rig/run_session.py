@@ -293,6 +293,8 @@ def run_procedure(
                     final_attrs.setdefault("pressure_zero_fraction", loop.sensor.offset_fraction)
                     final_attrs.setdefault("deflection_zero_v", loop.pickup.zero_v)
                     problems = loop.shutdown()
+                    # the audit trail of the safe state: what the pump was left at
+                    final_attrs["pump_duty_at_close"] = float(rig.compressor.pwm.duty_fraction)
                     if rig.stage is not None:  # retract and centre while the loop is stopped
                         try:
                             rig.stage.park()

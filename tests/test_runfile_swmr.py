@@ -107,4 +107,5 @@ def test_sigterm_ends_in_the_safe_state_with_status_aborted(tmp_path):
     with h5py.File(out, "r") as f:
         assert f.attrs["status"] == "aborted"
         assert "SIGTERM" in f.attrs["error"]
+        assert f.attrs["pump_duty_at_close"] == 0.0  # the shutdown left the pump off
         assert f["entry/daq/pressure_sensor_output"].shape[0] >= 300_000

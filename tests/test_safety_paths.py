@@ -113,13 +113,14 @@ def test_plots_never_replace_an_existing_file(tmp_path):
 def test_ctrl_c_ends_aborted_with_exit_1(tmp_path):
     out = tmp_path / "interrupted.h5"
     proc = start_sweep(tmp_path, out)
-    wait_for_samples(out, 200_000)
+    wait_for_samples(out, 800_000)  # 4 s: past the 0 kPa step, into the first regulated one
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 1 and "Traceback" not in stderr
     with h5py.File(out, "r") as f:
         assert f.attrs["status"] == "aborted" and "Ctrl-C" in f.attrs["error"]
-        assert f["entry/control/duty_fraction"][-1] >= 0.0
+        assert f["entry/control/duty_fraction"][()].max() > 0.2  # the pump was running
+        assert f.attrs["pump_duty_at_close"] == 0.0  # and the shutdown left it off
 
 
 def test_config_refuses_a_watchdog_shorter_than_the_loop():
