@@ -516,6 +516,8 @@ def run_kernel(
 
         t = t_next
         if t >= out_t[i_out]:
+            # written out here rather than through _to_physical: a row view per output
+            # sample costs ~15 % of the stepper's speed
             for i in range(4):
                 qi = 0.0
                 vi = 0.0
@@ -527,23 +529,15 @@ def run_kernel(
             out_contact[i_out] = s
             i_out += 1
 
-    for i in range(4):
-        qi = 0.0
-        vi = 0.0
-        for j in range(4):
-            qi += phi[s, i, j] * xi[j]
-            vi += phi[s, i, j] * xid[j]
-        q[i] = qi
-        v[i] = vi
+    _to_physical(phi, s, xi, xid, q, v)
     status[0] = s
     status[1] = f1s
     return n_ev
 
 
 @njit(cache=True)
-def _switch_state(s, phi, tomod, xi, xid, q, v):
-    """Re-express the modal state in the other contact state's modes (q, q' continuous);
-    q and v are scratch arrays."""
+def _to_physical(phi, s, xi, xid, q, v):
+    """Physical coordinates and velocities (q, q') from the modal state of contact state s."""
     for i in range(4):
         qi = 0.0
         vi = 0.0
@@ -552,6 +546,13 @@ def _switch_state(s, phi, tomod, xi, xid, q, v):
             vi += phi[s, i, j] * xid[j]
         q[i] = qi
         v[i] = vi
+
+
+@njit(cache=True)
+def _switch_state(s, phi, tomod, xi, xid, q, v):
+    """Re-express the modal state in the other contact state's modes (q, q' continuous);
+    q and v are scratch arrays."""
+    _to_physical(phi, s, xi, xid, q, v)
     s_new = 1 - s
     for j in range(4):
         a = 0.0
