@@ -1,4 +1,8 @@
-"""AFM air-stream rig controller: configuration, control loop, protocols, run files, CLI."""
+"""AFM air-stream rig controller: configuration, control loop, protocols, run files, CLI.
+
+The Python API (rig/api.py): `rig.run`, `rig.start`, `rig.open_run`, `rig.protocols`.
+They are imported on first use, so `import rig` (and `rig --help`) stays light.
+"""
 
 from importlib.metadata import PackageNotFoundError, version
 
@@ -6,3 +10,17 @@ try:
     __version__ = version("afm-airstream-rig")
 except PackageNotFoundError:  # running from a source tree that was never installed
     __version__ = "0.0.0+source"
+
+_API = ("run", "start", "open_run", "protocols")
+
+
+def __getattr__(name: str):
+    if name in _API:
+        from rig import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'rig' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted([*globals(), *_API])

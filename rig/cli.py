@@ -20,6 +20,7 @@ from rig.errors import RunFailed, UsageError
 # Order is the order of `rig --help`.
 COMMAND_MODULES = (
     "rig.commands.sweep",
+    "rig.commands.ramp",
     "rig.commands.scan",
     "rig.commands.show",
     "rig.commands.calibrate",
@@ -61,7 +62,10 @@ def main(argv: list[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         return int(args.func(args) or 0)
     except UsageError as exc:
-        print(f"rig: error: {exc}", file=sys.stderr)
+        from rig.parameters import ParameterError
+
+        text = exc.for_command_line() if isinstance(exc, ParameterError) else str(exc)
+        print(f"rig: error: {text}", file=sys.stderr)
         return 2
     except RunFailed as exc:
         print(f"rig: run failed: {exc}", file=sys.stderr)

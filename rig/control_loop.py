@@ -9,6 +9,7 @@ same code runs both and a simulated run is repeatable sample for sample.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,6 +18,9 @@ from drivers.compressor import Compressor
 from drivers.interfaces import AnalogInputStream
 from drivers.mpxv5050gp import Mpxv5050gp
 from drivers.optical_pickup import OpticalPickupReadout
+from rig.engine.control import PausedInterval, RunControl
+from rig.engine.events import BlockSummary, Event, Paused, Resumed
+from rig.errors import Aborted
 from rig.pid import Pid
 from rig.runfile import RunFileWriter
 from rig.safety import LoopWatchdog, SafetyMonitor, SafetyTrip
@@ -38,6 +42,9 @@ class BlockStats:
     pressure_sum_sq: float
     displacement_sum: float
     displacement_sum_sq: float
+    protocol_time_s: float = 0.0
+    """The protocol's own clock at the end of the block: sample-clock time less the time
+    spent paused (a dwell or a settling hold counts on this one)."""
 
 
 class PressureLoop:
@@ -53,6 +60,9 @@ class PressureLoop:
         run_file: RunFileWriter,
         block_samples: int,
         watchdog: LoopWatchdog | None = None,
+        control: RunControl | None = None,
+        publish: Callable[[Event], None] | None = None,
+        publish_blocks: bool = False,
     ) -> None:
         self.daq = daq
         self.compressor = compressor
@@ -77,6 +87,14 @@ class PressureLoop:
         """Block mean of the measured sensor supply, for calibrations and checks."""
         self.step_index = -1
         self.last: BlockStats | None = None
+        self.control = control
+        self.publish = publish
+        self.publish_blocks = publish_blocks and publish is not None
+        self.pause_allowed = True
+        """False while pausing would spoil the data (a scan line in flight): a pause
+        asked for then takes effect at the next block where it is allowed."""
+        self.paused_s = 0.0
+        self._paused = False
 
     @property
     def last_block_v(self) -> np.ndarray:
@@ -94,6 +112,40 @@ class PressureLoop:
     @property
     def time_s(self) -> float:
         return self.daq.samples_acquired / self.daq.sample_rate_hz
+
+    @property
+    def protocol_time_s(self) -> float:
+        """Sample-clock time less the time spent paused: the protocol's timeline."""
+        return self.time_s - self.paused_s
+
+    def check_control(self) -> None:
+        """Act on the operator's requests: a stop ends the run (through the shutdown), a
+        pause holds the setpoint here, acquiring and logging, until resumed or stopped."""
+        control = self.control
+        if control is None:
+            return
+        if control.stop_reason is not None:
+            raise Aborted(control.stop_reason)
+        if control.pause_wanted and self.pause_allowed:
+            self._hold_while_paused(control)
+
+    def _hold_while_paused(self, control: RunControl) -> None:
+        start_s = self.time_s
+        self._paused = True
+        if self.publish:
+            self.publish(Paused(start_s))
+        try:
+            while control.pause_wanted:
+                self._iterate()
+        finally:
+            self._paused = False
+            end_s = self.time_s
+            control.paused_intervals.append(PausedInterval(start_s, end_s))
+            self.paused_s += end_s - start_s
+        if self.publish:
+            self.publish(Resumed(end_s, paused_s=end_s - start_s))
+        if control.stop_reason is not None:
+            raise Aborted(control.stop_reason)
 
     def start(self) -> None:
         self.compressor.start()
@@ -121,6 +173,8 @@ class PressureLoop:
         blocks = max(1, round(duration_s / self.dt_s))
         sums = np.zeros(3)
         for _ in range(blocks):
+            if self.control is not None and self.control.stop_reason is not None:
+                raise Aborted(self.control.stop_reason)
             self._read_block()
             means = self._block_v[[self._i_output, self._i_supply, self._i_deflection]].mean(axis=1)
             output_v = self._block_v[self._i_output]
@@ -166,7 +220,11 @@ class PressureLoop:
         self.run_file.append_raw(self._block_v)
 
     def step(self) -> BlockStats:
-        """One loop iteration on the next block of samples."""
+        """One loop iteration on the next block of samples (after any pause)."""
+        self.check_control()
+        return self._iterate()
+
+    def _iterate(self) -> BlockStats:
         self._read_block()
         output_v = self._block_v[self._i_output]
         supply_v = self._block_v[self._i_supply]
@@ -192,6 +250,7 @@ class PressureLoop:
             pressure_sum_sq=float(pressure @ pressure),
             displacement_sum=d_sum,
             displacement_sum_sq=float(displacement @ displacement),
+            protocol_time_s=time_s - self.paused_s,
         )
         if self.setpoint_kpa is not None:
             drive = self.pid.update(self.setpoint_kpa, stats.pressure_kpa, self.dt_s)
@@ -218,6 +277,18 @@ class PressureLoop:
             ),
         )
         self.run_file.flush_if_due()
+        if self.publish_blocks:
+            self.publish(
+                BlockSummary(
+                    self.time_s,
+                    setpoint_kpa=self.setpoint_kpa or 0.0,
+                    pressure_kpa=pressure_kpa,
+                    duty_fraction=self.compressor.pwm.duty_fraction,
+                    displacement_um=displacement_um,
+                    step_index=self.step_index,
+                    paused=self._paused,
+                )
+            )
 
     def shutdown(self) -> list[str]:
         """Pump off, acquisition stopped. Always runs every part; returns what failed."""

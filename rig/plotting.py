@@ -43,8 +43,9 @@ def plot_sweep(run_path: Path, png_path: Path) -> Path:
         sp = control["setpoint_kpa"][()]
         duty = control["duty_fraction"][()]
         title = f"{f.attrs['protocol']} {f.attrs['run_uid'][:8]} ({f.attrs['status']})"
+        direction = steps["direction"][()] if "direction" in steps else np.zeros(len(pressure))
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 8), constrained_layout=True)
-    ax1.errorbar(pressure, displacement, yerr=displacement_std, fmt="o-", ms=4, capsize=2)
+    _branches(ax1, pressure, displacement, displacement_std, direction)
     ax1.set_xlabel("line pressure (kPa)")
     ax1.set_ylabel("lever displacement towards sample (µm)")
     ax1.set_title(title)
@@ -120,6 +121,81 @@ def plot_scan(run_path: Path, png_path: Path) -> Path:
         ax.set_ylabel("Y (µm)")
         ax.set_title(f"image, {pressure:g} Pa (each line's lower level at 0)")
         fig.colorbar(mesh, ax=ax, label="height (nm)")
+    png_path = Path(png_path)
+    fig.savefig(png_path, dpi=110)
+    plt.close(fig)
+    return png_path
+
+
+def _branches(ax, pressure, displacement, displacement_std, direction) -> None:
+    """Fig. 7's points; with a falling branch (up-down sweeps, ramps) each branch its own."""
+    direction = np.asarray(direction)
+    if not np.any(direction < 0):
+        ax.errorbar(pressure, displacement, yerr=displacement_std, fmt="o-", ms=4, capsize=2)
+        return
+    # the turning point belongs to both branches, so the two lines meet there
+    falling = np.flatnonzero(direction < 0)
+    turn = falling[0] - 1 if falling[0] > 0 else falling[0]
+    rising = np.flatnonzero(direction >= 0)
+    rising = rising[rising <= turn] if len(rising) else rising
+    down = np.concatenate(([turn], falling)) if turn not in falling else falling
+    for idx, label, style in ((rising, "pressure rising", "o-"), (down, "pressure falling", "s--")):
+        ax.errorbar(
+            pressure[idx],
+            displacement[idx],
+            yerr=displacement_std[idx],
+            fmt=style,
+            ms=4,
+            capsize=2,
+            label=label,
+        )
+    ax.legend(loc="upper left")
+
+
+def plot_ramp(run_path: Path, png_path: Path) -> Path:
+    """The ramp's binned displacement vs measured pressure, and the pressure trace."""
+    plt = _pyplot()
+    with h5py.File(run_path, "r", libver="latest", swmr=True) as f:
+        bins = f["entry/bins"]
+        pressure = bins["mean_pressure_kpa"][()]
+        displacement = bins["mean_displacement_um"][()]
+        displacement_std = bins["std_displacement_um"][()]
+        direction = bins["direction"][()]
+        control = f["entry/control"]
+        t = control["time_s"][()]
+        p = control["pressure_kpa"][()]
+        sp = control["setpoint_kpa"][()]
+        duty = control["duty_fraction"][()]
+        title = f"{f.attrs['protocol']} {f.attrs['run_uid'][:8]} ({f.attrs['status']})"
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 8), constrained_layout=True)
+    for sign, label, style in ((1, "pressure rising", "o-"), (-1, "pressure falling", "s--")):
+        idx = np.flatnonzero(direction == sign)
+        if len(idx):
+            ax1.errorbar(
+                pressure[idx],
+                displacement[idx],
+                yerr=displacement_std[idx],
+                fmt=style,
+                ms=3,
+                capsize=1.5,
+                label=label,
+            )
+    ax1.set_xlabel("line pressure, bin mean (kPa)")
+    ax1.set_ylabel("lever displacement towards sample (µm)")
+    ax1.set_title(title)
+    ax1.grid(True, alpha=0.3)
+    ax1.legend(loc="upper left")
+    ax2.plot(t, p, lw=0.8, label="measured pressure")
+    ax2.plot(t, sp, lw=0.8, ls="--", label="setpoint")
+    ax2.set_xlabel("sample-clock time (s)")
+    ax2.set_ylabel("pressure (kPa)")
+    ax2.grid(True, alpha=0.3)
+    twin = ax2.twinx()
+    twin.plot(t, duty, lw=0.5, color="grey", alpha=0.6, label="PWM duty")
+    twin.set_ylabel("PWM duty (fraction)")
+    twin.set_ylim(0, 1.05)
+    lines = ax2.get_lines() + twin.get_lines()
+    ax2.legend(lines, [ln.get_label() for ln in lines], loc="upper left")
     png_path = Path(png_path)
     fig.savefig(png_path, dpi=110)
     plt.close(fig)

@@ -1,10 +1,12 @@
 """One run from start to finish: calibration, devices, run file, body, shutdown.
 
-Every procedure (the pressure sweep, the calibrations, scans) runs through here, so each
-gets the same guarantees: everything is validated before any output moves; the shutdown
-always runs, on completion, a safety trip, a device error, Ctrl-C or SIGTERM, and puts
-the pump off first, then stops acquisition, then closes the run file with its final
-status and the reason. No data already written is lost.
+This is the engine's core: every protocol (sweeps, ramps, scans, calibrations) runs
+through here, so each gets the same guarantees: everything is validated before any
+output moves; the shutdown always runs, on completion, a safety trip, a device error, a
+stop from the run handle, Ctrl-C or SIGTERM, and puts the pump off first, then stops
+acquisition, then closes the run file with its final status and the reason. No data
+already written is lost. The run publishes events (rig/engine/events.py) to its bus; the
+run file's event log is one recorder of them.
 """
 
 from __future__ import annotations
@@ -28,6 +30,10 @@ from rig.assembly import AssembledRig, assemble
 from rig.calibration_check import CalibrationUse, select_records
 from rig.config import CHANNEL_NAMES, RigConfig
 from rig.control_loop import CONTROL_TABLE, PressureLoop
+from rig.engine.control import RunControl
+from rig.engine.delivery import EventBus
+from rig.engine.events import Event, RunFinished, RunStarted
+from rig.engine.events import Warning as WarningEvent
 from rig.errors import Aborted, RunFailed, UsageError
 from rig.pid import Pid, PidGains
 from rig.provenance import git_commit, software_version
@@ -44,6 +50,13 @@ CONTROL_COLUMNS = (
     Column("duty_fraction", "", "PWM duty at the compressor"),
     Column("displacement_um", "um", "lever displacement towards the sample, block mean"),
     Column("step_index", "", "protocol step (-1: zeroing)", "i4"),
+)
+EVENT_TABLE = "events"
+EVENT_COLUMNS = (
+    Column("time_s", "s", "sample-clock time the event refers to (NaN: before the clock)"),
+    Column("wall_time", "", "wall time the event was made, ISO 8601 UTC", "S32"),
+    Column("kind", "", "event kind (run-started, step-finished, paused, warning, ...)", "S24"),
+    Column("message", "", "the event in words, UTF-8", "S256"),
 )
 PRESSURE_TRACE = PlotSpec(
     "pressure_trace",
@@ -87,6 +100,15 @@ class RunContext:
     calibration: CalibrationUse
     final_attrs: dict[str, Any] = field(default_factory=dict)
     """Figures the body wants stored as root attributes when the file is closed."""
+    bus: EventBus | None = None
+
+    def publish(self, event: Event) -> None:
+        """Hand an event to the run's subscribers (never waits for them)."""
+        if self.bus is not None:
+            self.bus.publish(event)
+
+    def warn(self, text: str) -> None:
+        self.publish(WarningEvent(self.loop.time_s, text=text))
 
 
 @dataclass
@@ -131,26 +153,29 @@ STOP_SIGNALS = tuple(
 
 
 @contextlib.contextmanager
-def termination_as_abort() -> Iterator[dict | None]:
-    """The first stop signal aborts the run (status aborted); any further one, arriving
-    while the shutdown puts the outputs in their safe state and closes the file, is only
-    noted: interrupting the shutdown itself would leave outputs or the file half done."""
+def stop_on_signals(control: RunControl) -> Iterator[None]:
+    """Ctrl-C, SIGTERM (and Ctrl-Break) become stop requests on the run's control.
+
+    The handler only records the request: the loop acts on it at its next block and
+    the run ends through the shutdown, status aborted. Raising from a handler instead
+    would land wherever the interpreter happens to be (inside a weakref callback, say)
+    and can be swallowed there; a recorded request cannot. Outside the main thread
+    (a run started from a window or a notebook) signals are not ours to take.
+    """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    state = {"stopping": False}
 
     def handler(signum, frame):
         name = signal.Signals(signum).name
-        if state["stopping"]:
-            print(f"rig: {name} noted; finishing the shutdown first", file=sys.stderr)
-            return
-        state["stopping"] = True
-        raise Aborted(f"stopped by {name}" if name != "SIGINT" else "stopped by Ctrl-C")
+        first = control.stop_reason is None
+        control.stop("stopped by Ctrl-C" if name == "SIGINT" else f"stopped by {name}")
+        if not first:
+            print(f"rig: {name} noted; the run is already stopping", file=sys.stderr)
 
     previous = {sig: signal.signal(sig, handler) for sig in STOP_SIGNALS}
     try:
-        yield state
+        yield
     finally:
         for sig, old in previous.items():
             signal.signal(sig, old)
@@ -197,12 +222,21 @@ def run_procedure(
     calibration_dir: Path | None = None,
     accept_calibration: bool = False,
     warn: Callable[[str], None] | None = None,
+    control: RunControl | None = None,
+    bus: EventBus | None = None,
+    metadata: dict[str, Any] | None = None,
+    parameters: dict[str, Any] | None = None,
 ) -> RunOutcome[T]:
     """Run `body` on a fully assembled rig; the run file always ends closed.
 
     Raises UsageError (nothing started, no file) for bad input; anything that goes wrong
     once the run has started ends in the returned outcome's status and error instead.
+    `control` takes pause/resume/stop from any thread; `bus` receives the run's events;
+    `metadata` (sample_name, operator, note, and the plan's figures) goes into the file
+    and the run-started event.
     """
+    control = control or RunControl()
+    metadata = dict(metadata or {})
     backend = backend or config["rig"]["backend"]
     seed = config.sim_seed if seed is None else seed
     if "pressure-sensor" not in spec.needed_calibration:
@@ -240,18 +274,24 @@ def run_procedure(
             "calibration_overrides": json_attr(use.overrides),
             "loop_rate_hz": config["control"]["loop_rate"],
             "block_samples": config.block_samples,
+            "sample_name": str(metadata.get("sample_name", "")),
+            "operator": str(metadata.get("operator", "")),
+            "note": str(metadata.get("note", "")),
             **spec.attrs,
         },
         raw_channels=raw_channels,
         sample_rate_hz=config["daq"]["sample_rate"],
-        tables={CONTROL_TABLE: CONTROL_COLUMNS, **spec.tables},
+        tables={CONTROL_TABLE: CONTROL_COLUMNS, EVENT_TABLE: EVENT_COLUMNS, **spec.tables},
         plots=spec.plots,
         default_plot=spec.default_plot,
-        layout_hook=spec.layout_hook,
+        layout_hook=_chained(spec.layout_hook, _sample_and_operator(metadata)),
     )
+    if bus is not None:
+        bus.record_with(_event_log_recorder(run_file))
     status, error, result, sim_time = "failed", "", None, 0.0
     final_attrs: dict[str, Any] = {}
-    with termination_as_abort() as stop_state:
+    shutdown_problems: list[str] = []
+    with stop_on_signals(control):
         try:
             with assemble(
                 config,
@@ -261,7 +301,23 @@ def run_procedure(
                 with_stage=spec.with_stage,
                 world_overrides=spec.world_overrides,
             ) as rig:
-                run_file.create()
+                run_file.create(
+                    extra_layout=lambda entry: _write_instrument(entry, rig, sensor, pickup, config)
+                )
+                if bus is not None:
+                    bus.publish(
+                        RunStarted(
+                            float("nan"),
+                            protocol=spec.protocol,
+                            run_uid=run_file.run_uid,
+                            path=str(path),
+                            backend=backend,
+                            parameters=dict(parameters or {}),
+                            metadata=metadata,
+                        )
+                    )
+                    for message in use.warnings:
+                        bus.publish(WarningEvent(float("nan"), text=f"calibration: {message}"))
                 timeout_s = config["safety"]["watchdog_timeout"]
                 watchdog = LoopWatchdog(
                     timeout_s,
@@ -279,36 +335,33 @@ def run_procedure(
                     run_file=run_file,
                     block_samples=config.block_samples,
                     watchdog=watchdog,
+                    control=control,
+                    publish=bus.publish if bus is not None else None,
+                    publish_blocks=bus is not None and bus.wants_blocks,
                 )
-                context = RunContext(config, rig, loop, run_file, use, final_attrs)
+                context = RunContext(config, rig, loop, run_file, use, final_attrs, bus)
                 try:
                     with watchdog:
                         loop.start()
                         result = body(context)
                     status = "complete"
                 finally:
-                    if stop_state is not None:
-                        stop_state["stopping"] = True  # from here on: shutdown only
                     sim_time = loop.time_s
                     final_attrs.setdefault("pressure_zero_fraction", loop.sensor.offset_fraction)
                     final_attrs.setdefault("deflection_zero_v", loop.pickup.zero_v)
-                    problems = loop.shutdown()
+                    shutdown_problems.extend(loop.shutdown())
                     # the audit trail of the safe state: what the pump was left at
                     final_attrs["pump_duty_at_close"] = float(rig.compressor.pwm.duty_fraction)
                     if rig.stage is not None:  # retract and centre while the loop is stopped
                         try:
                             rig.stage.park()
                         except Exception as exc:  # recorded, never hidden
-                            problems.append(f"parking the stage failed: {exc}")
-                    if problems and status == "complete":
-                        status, error = "failed", "; ".join(problems)
-                    elif problems:
-                        error = f"{error}; " + "; ".join(problems)
+                            shutdown_problems.append(f"parking the stage failed: {exc}")
+                    if shutdown_problems and status == "complete":
+                        status = "failed"
         except (KeyboardInterrupt, Aborted) as exc:
             status = "aborted"
             error = str(exc) or "stopped by Ctrl-C"
-            if stop_state is not None:
-                stop_state["stopping"] = True
         except (RunFailed, DeviceError) as exc:
             status, error = "failed", str(exc)
         except UsageError as exc:  # found by a body after the start: the run still failed
@@ -316,11 +369,82 @@ def run_procedure(
         except Exception as exc:
             status, error = "failed", f"{type(exc).__name__}: {exc}"
         finally:
-            if stop_state is not None:
-                stop_state["stopping"] = True
+            # the body's error first, then every problem the shutdown met: both are kept
+            error = "; ".join(e for e in (error, *shutdown_problems) if e)
+            if status == "complete" and error:
+                status = "failed"
+            if control.stop_reason is not None and status == "complete":
+                # asked to stop after the body's last block: the run still did it all
+                final_attrs["stop_requested_after_completion"] = control.stop_reason
+            final_attrs["paused_intervals_json"] = json_attr(
+                [[i.start_s, i.end_s] for i in control.paused_intervals]
+            )
+            final_attrs["paused_s"] = control.paused_s
+            if bus is not None:
+                final_attrs["events_dropped"] = bus.dropped
+                final_attrs["subscribers_json"] = json_attr(bus.report())
             if run_file.created:
                 run_file.close(status, error, {"simulated_time_s": sim_time, **final_attrs})
+    if bus is not None:
+        bus.publish(RunFinished(sim_time, status=status, error=error, path=str(path)))
     return RunOutcome(path, status, error, result, sim_time, use.warnings, run_file.run_uid)
+
+
+def _event_log_recorder(run_file: RunFileWriter) -> Callable[[Event], None]:
+    """Appends each event to the run file's event log (written out with the next flush)."""
+
+    def record(event: Event) -> None:
+        if not run_file.created or run_file.closed:
+            return
+        run_file.append_row(
+            EVENT_TABLE,
+            (
+                event.time_s,
+                event.wall_time.encode(),
+                event.kind.encode(),
+                event.message.encode("utf-8")[:256],
+            ),
+        )
+
+    return record
+
+
+def _chained(*hooks):
+    def hook(entry) -> None:
+        for h in hooks:
+            if h is not None:
+                h(entry)
+
+    return hook
+
+
+def _sample_and_operator(metadata: dict[str, Any]):
+    """entry/sample (NXsample) and entry/user (NXuser): who ran what on which sample."""
+
+    def hook(entry) -> None:
+        sample = entry.require_group("sample")
+        sample.attrs["NX_class"] = "NXsample"
+        sample.create_dataset("name", data=str(metadata.get("sample_name", "")))
+        if metadata.get("note"):
+            entry.create_dataset("notes", data=str(metadata["note"]))
+        if metadata.get("operator"):
+            user = entry.create_group("user")
+            user.attrs["NX_class"] = "NXuser"
+            user.create_dataset("name", data=str(metadata["operator"]))
+
+    return hook
+
+
+def _write_instrument(entry, rig: AssembledRig, sensor, pickup, config: RigConfig) -> None:
+    """entry/instrument (NXinstrument): one group per device, from what each says of
+    itself; made with the layout, before SWMR starts."""
+    from rig.instrument import describe_rig, write_instrument
+
+    try:
+        description = describe_rig(rig, sensor, pickup, config)
+    except Exception as exc:  # a device that cannot describe itself does not stop the run
+        description = {"error": {"description": f"{type(exc).__name__}: {exc}"}}
+    write_instrument(entry, description)
 
 
 def _warn(message: str) -> None:

@@ -113,8 +113,11 @@ class RunFileWriter:
         """True once this writer made the file: only then is the file ours to close."""
 
     # -- creation -------------------------------------------------------------------
-    def create(self) -> None:
-        """Create the whole layout, then start SWMR. Refuses to overwrite an existing file."""
+    def create(self, extra_layout: Callable[[h5py.Group], None] | None = None) -> None:
+        """Create the whole layout, then start SWMR. Refuses to overwrite an existing file.
+
+        `extra_layout(entry)` adds groups known only once the devices are open (the
+        instrument's description)."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
         f = h5py.File(self.path, "x", libver="latest")
         self._file = f
@@ -184,6 +187,8 @@ class RunFileWriter:
                 group[f"{plot.signal}_errors"] = table[plot.errors]
         if self.layout_hook is not None:
             self.layout_hook(entry)
+        if extra_layout is not None:
+            extra_layout(entry)
         f.swmr_mode = True
         self._last_flush = time.monotonic()
 

@@ -11,9 +11,12 @@ import h5py
 import numpy as np
 
 from rig.config import RigConfig
+from rig.engine.events import LineFinished, Progress
+from rig.engine.protocol import Prepared, Protocol, RunOptions
 from rig.errors import UsageError
+from rig.parameters import ChoiceParameter, FlagParameter, IntParameter
 from rig.protocols import grating_scan
-from rig.run_session import PRESSURE_TRACE, RunContext, RunOutcome, RunSpec, run_procedure
+from rig.run_session import PRESSURE_TRACE, RunContext, RunOutcome, RunSpec
 from rig.runfile import json_attr
 
 SCAN_CHANNELS = ("pressure_sensor_output", "sensor_supply", "deflection_signal", "stage_x_signal")
@@ -111,6 +114,16 @@ def _pixels(scan: grating_scan.ScanPlan) -> int:
     return int(min(IMAGE_PIXELS, max(16, samples // 4)))
 
 
+PARAMETERS = (
+    *grating_scan.PARAMETERS,
+    grating_scan.COMPARE_AIR,
+    IntParameter("lines", 1, "lines of a raster image", 1, 4096),
+    ChoiceParameter("cantilever", ("stiff", "soft"), "stiff", "Table 1 lever of the simulated rig"),
+    ChoiceParameter("sample", ("grating", "glass"), "grating", "sample of the simulated rig"),
+    FlagParameter("retrace", "also record each line scanned back (-X)"),
+)
+
+
 def run_scan(
     config: RigConfig,
     values: dict[str, float],
@@ -129,12 +142,77 @@ def run_scan(
     x_scale_override: float | None = None,
     protocol: str = grating_scan.NAME,
     retrace: bool = False,
+    subscribers=(),
+    extra_attrs: dict | None = None,
 ) -> RunOutcome[ScanResult]:
-    """`x_scale_override`: use this X coefficient instead of the stage record's (the stage
-    calibration measures in the sensor's own units with 1.0)."""
+    """The scan with values already parsed, through the engine.
+
+    `x_scale_override`: use this X coefficient instead of the stage record's (the stage
+    calibration measures in the sensor's own units with 1.0). `progress(text)` gets the
+    scan's progress lines."""
+    from rig.engine.runner import PreparedRun, execute
+
+    values = {
+        **values,
+        "compare_air": compare_air_pa,
+        "lines": lines,
+        "cantilever": cantilever,
+        "sample": sample,
+        "retrace": retrace,
+    }
+    options = RunOptions(
+        out=out,
+        backend=backend,
+        seed=seed,
+        calibration_dir=calibration_dir,
+        accept_calibration=accept_calibration,
+    )
+    prepared = prepare_scan(
+        config,
+        values,
+        options,
+        x_scale_override=x_scale_override,
+        protocol=protocol,
+        extra_attrs=extra_attrs,
+    )
+    subscribers = list(subscribers)
+    if progress is not None:
+        subscribers.append(_text_progress(progress))
+    return execute(
+        PreparedRun(PROTOCOL, values, config, options, prepared), subscribers=subscribers
+    )
+
+
+def _text_progress(progress: Callable[[str], None]):
+    from rig.engine.console import _line_text
+    from rig.engine.events import LineFinished, Progress
+
+    def on_event(event) -> None:
+        if isinstance(event, Progress):
+            progress(event.text)
+        elif isinstance(event, LineFinished):
+            progress(_line_text(event))
+
+    return on_event
+
+
+def prepare_scan(
+    config: RigConfig,
+    values: dict,
+    options: RunOptions,
+    *,
+    x_scale_override: float | None = None,
+    protocol: str = grating_scan.NAME,
+    extra_attrs: dict | None = None,
+) -> Prepared:
+    """Check the whole scan against the config and the calibration; its layout and body."""
     from rig.calibration_check import select_records
 
-    backend = backend or config["rig"]["backend"]
+    lines = values["lines"]
+    compare_air_pa = values["compare_air"]
+    cantilever, sample, retrace = values["cantilever"], values["sample"], values["retrace"]
+    calibration_dir = options.calibration_dir
+    backend = options.backend or config["rig"]["backend"]
     needs_air = compare_air_pa > 0 or values["pressure"] > 0
     needed = ("pressure-sensor", "deflection", "stage") + (("aero",) if needs_air else ())
     use = select_records(
@@ -176,6 +254,7 @@ def run_scan(
                     "retrace": retrace,
                 }
             ),
+            **(extra_attrs or {}),
         },
     )
 
@@ -224,24 +303,49 @@ def run_scan(
             )
             image = f"scan/pass{line.pass_index}/{_image_name(line.retrace)}"
             rf.dataset(image)[line.line_index] = row * 1e9
+            context.publish(
+                LineFinished(
+                    context.loop.time_s,
+                    pass_index=line.pass_index,
+                    line_index=line.line_index,
+                    line_count=scan.lines,
+                    retrace=line.retrace,
+                    effective_pressure_pa=scan.pass_pressures_pa[line.pass_index],
+                    x_um=line.x_um.copy(),
+                    height_nm=line.height_m * 1e9,
+                )
+            )
 
-        lines_done = grating_scan.run(hw, scan, on_line, progress)
+        lines_done = grating_scan.run(
+            hw,
+            scan,
+            on_line,
+            lambda text: context.publish(Progress(context.loop.time_s, text=text)),
+        )
         result = ScanResult(lines_done)
         result.analysis = analyse(scan, lines_done)
         context.final_attrs["analysis_json"] = json.dumps(result.analysis)
         return result
 
-    return run_procedure(
-        config,
-        spec,
-        out,
-        body,
-        seed=seed,
-        backend=backend,
-        calibration_dir=calibration_dir,
-        accept_calibration=accept_calibration,
-        warn=warn,
+    line_duration_s = scan.line_duration_s * scan.lines * scan.passes * (2 if retrace else 1)
+    return Prepared(
+        spec, body, {"step_count": 0, "planned_duration_s": scan.zero_time_s + line_duration_s}
     )
+
+
+def _summary(result: ScanResult | None) -> str:
+    from rig.commands.scan import format_report
+
+    return format_report(result.analysis) if result and result.analysis else ""
+
+
+PROTOCOL = Protocol(
+    name=grating_scan.NAME,
+    title="grating scan: constant-speed lines in contact, with or without air (Figs. 8-11)",
+    parameters=PARAMETERS,
+    prepare=lambda config, values, options: prepare_scan(config, values, options),
+    summary=_summary,
+)
 
 
 def _madlib_speed_limit(length_um: float, speed_um_s: float) -> None:

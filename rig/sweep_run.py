@@ -1,25 +1,22 @@
-"""The pressure sweep as a run: its tables and plots on the common run session."""
+"""The pressure sweep from Python with values already parsed: a thin door to the engine.
+
+`rig.run("pressure-sweep", ...)` is the API for users; this keeps the older call shape
+(config, parsed values, out) that tests and benchmarks use, through the same engine.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from rig.config import RigConfig
+from rig.engine.delivery import Subscriber
+from rig.engine.events import StepFinished
+from rig.engine.protocol import RunOptions
+from rig.engine.runner import PreparedRun, execute
 from rig.protocols import pressure_sweep
-from rig.run_session import PRESSURE_TRACE, RunContext, RunOutcome, RunSpec, run_procedure
-from rig.runfile import PlotSpec, json_attr
-
-NEEDED_CALIBRATION = ("pressure-sensor", "deflection")
-
-DEFLECTION_VS_PRESSURE = PlotSpec(
-    "deflection_vs_pressure",
-    "steps",
-    signal="mean_displacement_um",
-    axis="mean_pressure_kpa",
-    errors="std_displacement_um",
-    title="lever displacement vs line pressure (paper Fig. 7)",
-)
+from rig.protocols.pressure_sweep import DEFLECTION_VS_PRESSURE, NEEDED_CALIBRATION  # noqa: F401
+from rig.run_session import RunOutcome
 
 
 def run_sweep(
@@ -31,38 +28,50 @@ def run_sweep(
     backend: str | None = None,
     calibration_dir: Path | None = None,
     accept_calibration: bool = False,
-    progress: pressure_sweep.ProgressCallback | None = None,
+    subscribers: Iterable[Subscriber] = (),
+    progress: Callable[..., None] | None = None,
     warn: Callable[[str], None] | None = None,
     protocol: str = pressure_sweep.NAME,
 ) -> RunOutcome[list[dict]]:
-    """Validate everything, then run the sweep; the outcome's result is the step table."""
-    sweep_plan = pressure_sweep.plan(values, config["sweep"], config["safety"]["max_pressure"])
-    spec = RunSpec(
-        protocol=protocol,
-        needed_calibration=NEEDED_CALIBRATION,
-        tables={"steps": pressure_sweep.STEP_COLUMNS},
-        plots=(DEFLECTION_VS_PRESSURE, PRESSURE_TRACE),
-        default_plot=DEFLECTION_VS_PRESSURE.group,
-        attrs={
-            "protocol_parameters_json": json_attr(
-                {f"{p.name}_{p.unit}": values[p.name] for p in pressure_sweep.PARAMETERS}
-            ),
-            "setpoints_kpa": list(sweep_plan.setpoints_kpa),
-        },
-    )
+    """Validate everything, then run the sweep; the outcome's result is the step table.
 
-    def body(context: RunContext) -> list[dict]:
-        results = pressure_sweep.run(context.loop, sweep_plan, progress)
-        return [r.as_dict() for r in results]
-
-    return run_procedure(
-        config,
-        spec,
-        out,
-        body,
-        seed=seed,
+    `progress(index, count, setpoint_kpa, measured_kpa, displacement_um, time_s)` is
+    called after each step (a subscriber to step-finished events)."""
+    subscribers = list(subscribers)
+    if progress is not None:
+        subscribers.append(_step_progress(progress))
+    options = RunOptions(
+        out=out,
         backend=backend,
+        seed=seed,
         calibration_dir=calibration_dir,
         accept_calibration=accept_calibration,
-        warn=warn,
     )
+    definition = pressure_sweep.PROTOCOL
+    prepared = definition.prepare(config, values, options)
+    prepared.spec = _renamed(prepared.spec, protocol)
+    return execute(
+        PreparedRun(definition, values, config, options, prepared), subscribers=subscribers
+    )
+
+
+def _step_progress(progress: Callable[..., None]) -> Subscriber:
+    def on_event(event) -> None:
+        if isinstance(event, StepFinished):
+            r = event.row
+            progress(
+                event.step_index,
+                event.step_count,
+                r["setpoint_kpa"],
+                r["mean_pressure_kpa"],
+                r["mean_displacement_um"],
+                event.time_s,
+            )
+
+    return on_event
+
+
+def _renamed(spec, protocol: str):
+    import dataclasses
+
+    return spec if spec.protocol == protocol else dataclasses.replace(spec, protocol=protocol)

@@ -126,7 +126,8 @@ def file_contents(path):
         contents["attrs"] = {k: v for k, v in f.attrs.items() if k not in varying}
 
         def visit(name, obj):
-            if isinstance(obj, h5py.Dataset) and name not in ("entry/start_time", "entry/end_time"):
+            when = ("entry/start_time", "entry/end_time", "entry/events/wall_time")
+            if isinstance(obj, h5py.Dataset) and name not in when:
                 contents[name] = obj[()]
 
         f.visititems(visit)

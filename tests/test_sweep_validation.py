@@ -22,15 +22,28 @@ def test_default_plan_is_the_paper_protocol():
     assert sweep.dwell_s == 2.0
 
 
-def test_steps_that_do_not_divide_the_range_stop_before_it():
-    assert plan(start="1kPa", stop="2kPa", step="0.3kPa").setpoints_kpa == (1.0, 1.3, 1.6, 1.9)
+def test_steps_that_do_not_land_on_stop_are_refused_not_cut_short():
+    # a sweep that silently ended at 1.9 kPa would look complete; it is refused instead
+    with pytest.raises(
+        UsageError, match=r"stop 2 kPa is not reached .* choose a stop of 1.9 or 2.2"
+    ):
+        plan(start="1kPa", stop="2kPa", step="0.3kPa")
+    with pytest.raises(UsageError, match="stop 20 kPa is not reached"):
+        plan(step="30kPa")
+    assert plan(start="1kPa", stop="2.2kPa", step="0.3kPa").setpoints_kpa == (
+        1.0,
+        1.3,
+        1.6,
+        1.9,
+        2.2,
+    )
 
 
 @pytest.mark.parametrize(
     ("given", "message"),
     [
-        ({"step": "0kPa"}, "--step must be above 0"),
-        ({"start": "5kPa", "stop": "2kPa"}, "below --start"),
+        ({"step": "0kPa"}, "^step must be above 0"),
+        ({"start": "5kPa", "stop": "2kPa"}, "below start"),
         ({"stop": "24kPa"}, "not below the overpressure limit"),
         ({"stop": "60kPa"}, "above the maximum 50 kPa"),
         ({"start": "-1kPa"}, "below the minimum"),
@@ -55,6 +68,12 @@ def test_command_line_refusal_is_one_line_exit_2(tmp_path):
     assert done.returncode == 2
     assert done.stderr.strip().count("\n") == 0 and "Traceback" not in done.stderr
     assert "--stop" in done.stderr
+
+
+def test_command_line_names_the_option_the_api_names_the_parameter(tmp_path):
+    done = run_rig("sweep", "--stop", "2.5kPa", "--out", str(tmp_path))
+    assert done.returncode == 2 and "rig: error: --stop 2.5 kPa is not reached" in done.stderr
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_existing_file_is_never_overwritten(tmp_path):

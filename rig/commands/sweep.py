@@ -1,16 +1,24 @@
-"""`rig sweep`: the pressure sweep of paper Fig. 7 (0 to 20 kPa in 1 kPa steps)."""
+"""`rig sweep`: the pressure sweep of paper Fig. 7 (0 to 20 kPa in 1 kPa steps).
+
+`--up-down` goes back down to start after stop (both branches, hysteresis);
+`--setpoints "0, 5, 12, 5, 0 kPa"` visits the given pressures in the given order.
+"""
 
 from __future__ import annotations
 
-import json
-import math
-import sys
 from pathlib import Path
 
-from rig.config import BACKENDS, load_config
-from rig.errors import RunFailed, UsageError
-from rig.parameters import add_options, parse_all
-from rig.protocols import pressure_sweep
+from rig.commands._run import (
+    add_metadata_options,
+    given_values,
+    json_safe,
+    refuse_mixed,
+    run_protocol,
+)
+from rig.config import BACKENDS
+from rig.errors import UsageError
+from rig.parameters import add_options
+from rig.protocols import pressure_sweep, setpoint_list
 
 
 def register(subparsers) -> None:
@@ -20,7 +28,18 @@ def register(subparsers) -> None:
         description=__doc__,
     )
     add_options(parser, pressure_sweep.PARAMETERS)
+    parser.add_argument(
+        "--up-down", action="store_true", help="back down to start after stop (hysteresis)"
+    )
+    parser.add_argument(
+        "--setpoints",
+        default=None,
+        metavar="'a, b, c kPa'",
+        help="visit these setpoints in this order instead of start/stop/step",
+    )
+    parser.set_defaults(start=None, stop=None, step=None, dwell=None)
     add_common_run_options(parser)
+    add_metadata_options(parser)
     parser.add_argument("--json", action="store_true", help="print the step table as JSON")
     parser.set_defaults(func=run)
 
@@ -61,6 +80,9 @@ def _seed(text: str) -> int:
 
 
 def _progress(index, count, setpoint_kpa, measured_kpa, displacement_um, time_s) -> None:
+    """The plain progress line of a stepped procedure (kept for the calibrations)."""
+    import sys
+
     print(
         f"step {index + 1:3d}/{count}  setpoint {setpoint_kpa:7.3f} kPa  "
         f"measured {measured_kpa:7.3f} kPa  displacement {displacement_um:7.3f} µm  "
@@ -70,73 +92,23 @@ def _progress(index, count, setpoint_kpa, measured_kpa, displacement_um, time_s)
     )
 
 
-def format_table(steps: list[dict]) -> str:
-    header = (
-        f"{'step':>4} {'setpoint':>9} {'pressure':>9} {'± std':>7} {'displ.':>8} {'± std':>7} "
-        f"{'rise':>7} {'overshoot':>9} {'settling':>8}\n"
-        f"{'':>4} {'kPa':>9} {'kPa':>9} {'kPa':>7} {'µm':>8} {'µm':>7} "
-        f"{'ms':>7} {'%':>9} {'ms':>8}"
-    )
-    lines = [header]
-    for s in steps:
-
-        def ms(v):
-            return "—" if math.isnan(v) else f"{v * 1e3:.1f}"
-
-        overshoot = "—" if math.isnan(s["overshoot_percent"]) else f"{s['overshoot_percent']:.2f}"
-        lines.append(
-            f"{s['step_index']:>4} {s['setpoint_kpa']:>9.3f} {s['mean_pressure_kpa']:>9.3f} "
-            f"{s['std_pressure_kpa']:>7.3f} {s['mean_displacement_um']:>8.3f} "
-            f"{s['std_displacement_um']:>7.3f} {ms(s['rise_time_s']):>7} {overshoot:>9} "
-            f"{ms(s['settling_time_s']):>8}"
-        )
-    return "\n".join(lines)
+format_table = pressure_sweep.format_table
 
 
-def _json_safe(value):
-    if isinstance(value, float) and math.isnan(value):
-        return None
-    return value
+def _steps_json(steps) -> dict:
+    return {"steps": [json_safe(s) for s in (steps or [])]}
 
 
 def run(args) -> int:
-    from rig.plotting import free_png_path, plot_sweep
-    from rig.sweep_run import run_sweep
+    from rig.plotting import plot_sweep
 
-    values = parse_all(
-        pressure_sweep.PARAMETERS,
-        {p.name: getattr(args, p.name) for p in pressure_sweep.PARAMETERS},
-    )
-    config = load_config(args.config)
-    outcome = run_sweep(
-        config,
-        values,
-        args.out,
-        **run_options(args),
-        progress=_progress,
-    )
-    png = None
-    if outcome.path.exists():
-        png = plot_sweep(outcome.path, free_png_path(outcome.path))
-    if args.json:
-        doc = {
-            "run_file": str(outcome.path),
-            "plot": str(png) if png else None,
-            "status": outcome.status,
-            "error": outcome.error,
-            "simulated_time_s": outcome.simulated_time_s,
-            "steps": [{k: _json_safe(v) for k, v in s.items()} for s in (outcome.result or [])],
-        }
-        print(json.dumps(doc, indent=2))
-    elif outcome.result:
-        print(format_table(outcome.result))
-    if outcome.path.exists():
-        print(f"run file: {outcome.path} ({outcome.status})", file=sys.stderr)
-    if png:
-        print(f"plot:     {png}", file=sys.stderr)
-    if outcome.status != "complete":
-        kept = (
-            f", data kept in {outcome.path}" if outcome.path.exists() else ", no run file written"
-        )
-        raise RunFailed(f"{outcome.error} (status {outcome.status}{kept})")
-    return 0
+    if args.setpoints is not None:
+        refuse_mixed(args, "--setpoints", ["--start", "--stop", "--step"])
+        if args.up_down:
+            raise UsageError("--setpoints and --up-down: write the way back into the list")
+        given = {"setpoints": args.setpoints, **given_values(args, setpoint_list.PARAMETERS[1:])}
+        name = setpoint_list.NAME
+    else:
+        given = given_values(args, pressure_sweep.PARAMETERS)
+        name = "pressure-sweep-up-down" if args.up_down else pressure_sweep.NAME
+    return run_protocol(args, name, given, plot=plot_sweep, json_result=_steps_json)

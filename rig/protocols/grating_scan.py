@@ -360,19 +360,27 @@ def acquire_line(
         start, stop = stop, start
     first_sample = loop.daq.samples_acquired
     scale = hw.x_scale
-    hw.stage.start_line_scan("x", start / scale, stop / scale, scan.speed_um_s / scale)
-    blocks = math.ceil(scan.line_duration_s / loop.dt_s) + 1
-    n = loop.block_samples
-    x_um = np.empty(blocks * n)
-    height_m = np.empty(blocks * n)
-    for i in range(blocks):
-        loop.step()
-        if hw.on_block is not None:
-            hw.on_block()
-        block = loop.last_block_v
-        np.multiply(block[hw.x_index], hw.x_um_per_v * hw.x_scale, out=x_um[i * n : (i + 1) * n])
-        np.multiply(loop.last_displacement_um, -1e-6, out=height_m[i * n : (i + 1) * n])
-    hw.stage.wait_line_scan()
+    # a line in flight cannot wait: the stage runs it on its own clock. A pause asked for
+    # now takes effect at the first block after the line.
+    loop.check_control()
+    loop.pause_allowed = False
+    try:
+        hw.stage.start_line_scan("x", start / scale, stop / scale, scan.speed_um_s / scale)
+        blocks = math.ceil(scan.line_duration_s / loop.dt_s) + 1
+        n = loop.block_samples
+        x_um = np.empty(blocks * n)
+        height_m = np.empty(blocks * n)
+        for i in range(blocks):
+            loop.step()
+            if hw.on_block is not None:
+                hw.on_block()
+            block = loop.last_block_v
+            x_out = x_um[i * n : (i + 1) * n]
+            np.multiply(block[hw.x_index], hw.x_um_per_v * hw.x_scale, out=x_out)
+            np.multiply(loop.last_displacement_um, -1e-6, out=height_m[i * n : (i + 1) * n])
+        hw.stage.wait_line_scan()
+    finally:
+        loop.pause_allowed = True
     time_s = (first_sample + np.arange(blocks * n)) / loop.daq.sample_rate_hz
     # the line is the commanded ramp's window on the sample clock; the tail is the stage
     # holding at the stop position, which is not part of the line

@@ -4,21 +4,27 @@ Each step: regulate to the setpoint, wait until the measured pressure stays insi
 settling band for the hold time (fail the run if that takes longer than the maximum),
 then dwell and average pressure and lever displacement. A 0 kPa setpoint means the pump
 is off: the line vents to ambient. Everything is validated before any output moves.
+
+The stepped body here serves every protocol that visits a list of setpoints: the
+up-down (hysteresis) sweep and the explicit setpoint list declare their own parameters
+and only make a different list.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from rig.control_loop import PressureLoop
-from rig.errors import UsageError
-from rig.parameters import QuantityParameter
+from rig.engine.events import Event, StepFinished, StepSettled, StepStarted
+from rig.engine.protocol import Prepared, Protocol, RunOptions, parameters_record
+from rig.parameters import ParameterError, QuantityParameter
 from rig.protocols.settling import settle
-from rig.runfile import Column
+from rig.runfile import Column, PlotSpec, json_attr
 from rig.step_metrics import NOT_A_STEP, step_response
 
 NAME = "pressure-sweep"
@@ -47,6 +53,16 @@ STEP_COLUMNS = (
     Column("step_start_s", "s", "sample-clock time the setpoint changed"),
     Column("dwell_start_s", "s", "sample-clock time the dwell began (settled)"),
     Column("dwell_s", "s", "dwell duration"),
+    Column("direction", "", "+1 pressure rising to this step, -1 falling, 0 neither", "i1"),
+)
+NEEDED_CALIBRATION = ("pressure-sensor", "deflection")
+DEFLECTION_VS_PRESSURE = PlotSpec(
+    "deflection_vs_pressure",
+    "steps",
+    signal="mean_displacement_um",
+    axis="mean_pressure_kpa",
+    errors="std_displacement_um",
+    title="lever displacement vs line pressure (paper Fig. 7)",
 )
 
 
@@ -59,28 +75,74 @@ class SweepPlan:
     max_settle_s: float
     zero_time_s: float
 
+    @property
+    def directions(self) -> tuple[int, ...]:
+        """+1 where a step raises the setpoint, -1 where it lowers it, 0 otherwise."""
+        previous = (0.0, *self.setpoints_kpa[:-1])
+        return tuple(
+            0 if abs(s - p) < 1e-9 else (1 if s > p else -1)
+            for s, p in zip(self.setpoints_kpa, previous, strict=True)
+        )
 
-def plan(values: dict[str, float], sweep_config: dict, max_pressure_kpa: float) -> SweepPlan:
-    """The checked plan of a sweep; UsageError names the first bad parameter."""
+    def planned_duration_s(self) -> float:
+        """At least this much sample clock: zeroing, and per step a settling hold and dwell."""
+        per_step = self.settle_hold_s + self.dwell_s
+        return self.zero_time_s + per_step * len(self.setpoints_kpa)
+
+
+def linear_setpoints(values: dict[str, float]) -> tuple[float, ...]:
+    """start, start + step, ... stop; refused unless the steps land on stop exactly."""
     start, stop, step = values["start"], values["stop"], values["step"]
     if step <= 0:
-        raise UsageError("--step must be above 0 kPa")
+        raise ParameterError("step", "must be above 0 kPa")
     if stop < start:
-        raise UsageError(f"--stop {stop:g} kPa is below --start {start:g} kPa")
-    highest_kpa = max_pressure_kpa * (1.0 - OVERPRESSURE_HEADROOM)
-    if stop > highest_kpa:
-        raise UsageError(
-            f"--stop {stop:g} kPa is not below the overpressure limit "
-            f"{max_pressure_kpa:g} kPa ([safety] max_pressure) with "
-            f"{OVERPRESSURE_HEADROOM:.0%} headroom: at most {highest_kpa:g} kPa"
+        raise ParameterError("stop", f"{stop:g} kPa is below start {start:g} kPa")
+    intervals = (stop - start) / step
+    count = round(intervals) + 1
+    if not math.isfinite(intervals) or count > 10_000:
+        raise ParameterError(
+            "step", f"{step:g} kPa makes more than the 10000 steps a sweep may have"
         )
-    count = math.floor((stop - start) / step + 1e-9) + 1
-    if count > 10_000:
-        raise UsageError(f"{count} steps is more than the 10000 a sweep may have")
-    setpoints = tuple(round(start + i * step, 9) for i in range(count))
+    if abs(intervals - round(intervals)) > 1e-6:
+        below = start + math.floor(intervals) * step
+        raise ParameterError(
+            "stop",
+            f"{stop:g} kPa is not reached from start {start:g} kPa in steps of {step:g} kPa "
+            f"(the last step would be {below:g} kPa); choose a stop of {below:g} or "
+            f"{below + step:g} kPa",
+        )
+    return tuple(round(start + i * step, 9) for i in range(count))
+
+
+def plan(values: dict[str, float], sweep_config: dict, max_pressure_kpa: float) -> SweepPlan:
+    """The checked plan of a start/stop/step sweep; ParameterError names the bad parameter."""
+    return plan_setpoints(linear_setpoints(values), values["dwell"], sweep_config, max_pressure_kpa)
+
+
+def plan_setpoints(
+    setpoints_kpa: Sequence[float],
+    dwell_s: float,
+    sweep_config: dict,
+    max_pressure_kpa: float,
+    parameter: str = "stop",
+) -> SweepPlan:
+    """The checked plan of any list of setpoints (each below the trip with headroom)."""
+    if not setpoints_kpa:
+        raise ParameterError(parameter, "gives no setpoint")
+    if len(setpoints_kpa) > 10_000:
+        raise ParameterError(parameter, f"gives {len(setpoints_kpa)} steps; at most 10000")
+    highest_kpa = max_pressure_kpa * (1.0 - OVERPRESSURE_HEADROOM)
+    top = max(setpoints_kpa)
+    if top > highest_kpa:
+        raise ParameterError(
+            parameter,
+            f"{top:g} kPa is not below the overpressure limit "
+            f"{max_pressure_kpa:g} kPa ([safety] max_pressure) with "
+            f"{OVERPRESSURE_HEADROOM:.0%} headroom: at most {highest_kpa:g} kPa",
+        )
     return SweepPlan(
-        setpoints_kpa=setpoints,
-        dwell_s=values["dwell"],
+        setpoints_kpa=tuple(float(s) for s in setpoints_kpa),
+        dwell_s=dwell_s,
         settle_band_kpa=sweep_config["settle_band"],
         settle_hold_s=sweep_config["settle_hold"],
         max_settle_s=sweep_config["max_settle"],
@@ -96,19 +158,34 @@ class StepResult:
         return {c.name: v for c, v in zip(STEP_COLUMNS, self.row, strict=True)}
 
 
+Publish = Callable[[Event], None]
 ProgressCallback = Callable[[int, int, float, float, float, float], None]
 """(step index, step count, setpoint kPa, measured kPa, displacement µm, time s)."""
+DIRECTION_WORDS = {1: "up", -1: "down", 0: ""}
 
 
-def run(loop: PressureLoop, sweep: SweepPlan, progress: ProgressCallback | None = None):
-    """Run the sweep on a started loop; yields nothing, appends one row per step."""
+def run(loop: PressureLoop, sweep: SweepPlan, publish: Publish | None = None):
+    """Run the sweep on a started loop; appends one row per step and returns the rows."""
     results: list[StepResult] = []
     loop.zero(sweep.zero_time_s)
     count = len(sweep.setpoints_kpa)
-    for index, setpoint in enumerate(sweep.setpoints_kpa):
+    for index, (setpoint, direction) in enumerate(
+        zip(sweep.setpoints_kpa, sweep.directions, strict=True)
+    ):
         step_start_s = loop.time_s
+        step_start_protocol_s = loop.protocol_time_s
         initial_kpa = loop.last.pressure_kpa if loop.last else 0.0
         loop.regulate(setpoint, index)
+        if publish:
+            publish(
+                StepStarted(
+                    step_start_s,
+                    step_index=index,
+                    step_count=count,
+                    setpoint_kpa=setpoint,
+                    direction=DIRECTION_WORDS[direction],
+                )
+            )
         times, pressures = settle(
             loop,
             setpoint,
@@ -118,12 +195,23 @@ def run(loop: PressureLoop, sweep: SweepPlan, progress: ProgressCallback | None 
             what=f"step {index} ({setpoint:g} kPa)",
         )
         dwell_start_s = loop.time_s
+        dwell_start_protocol_s = loop.protocol_time_s
+        if publish:
+            publish(
+                StepSettled(
+                    dwell_start_s,
+                    step_index=index,
+                    setpoint_kpa=setpoint,
+                    pressure_kpa=loop.last.pressure_kpa,
+                )
+            )
         n = 0
         p_sum = p_sq = d_sum = d_sq = duty_sum = 0.0
         blocks = 0
-        while loop.time_s - dwell_start_s < sweep.dwell_s - 1e-12:
+        # the dwell runs on the protocol's clock: a pause neither counts nor is averaged
+        while loop.protocol_time_s - dwell_start_protocol_s < sweep.dwell_s - 1e-12:
             block = loop.step()
-            times.append(block.time_s)
+            times.append(block.protocol_time_s)
             pressures.append(block.pressure_kpa)
             n += block.n
             p_sum += block.pressure_sum
@@ -146,7 +234,7 @@ def run(loop: PressureLoop, sweep: SweepPlan, progress: ProgressCallback | None 
             response = step_response(
                 np.asarray(times),
                 np.asarray(pressures),
-                step_time_s=step_start_s,
+                step_time_s=step_start_protocol_s,
                 initial=initial_kpa,
                 final=setpoint,
             )
@@ -163,10 +251,82 @@ def run(loop: PressureLoop, sweep: SweepPlan, progress: ProgressCallback | None 
             response.settling_time_s,
             step_start_s,
             dwell_start_s,
-            loop.time_s - dwell_start_s,
+            loop.protocol_time_s - dwell_start_protocol_s,
+            direction,
         )
         loop.run_file.append_row("steps", row)
-        results.append(StepResult(row))
-        if progress:
-            progress(index, count, setpoint, mean_p, mean_d, loop.time_s)
+        result = StepResult(row)
+        results.append(result)
+        if publish:
+            publish(
+                StepFinished(loop.time_s, step_index=index, step_count=count, row=result.as_dict())
+            )
     return results
+
+
+def sweep_spec(protocol: str, parameters: dict[str, Any], sweep: SweepPlan):
+    """The run-file layout of every stepped sweep: the step table and the Fig. 7 plot."""
+    from rig.run_session import PRESSURE_TRACE, RunSpec
+
+    return RunSpec(
+        protocol=protocol,
+        needed_calibration=NEEDED_CALIBRATION,
+        tables={"steps": STEP_COLUMNS},
+        plots=(DEFLECTION_VS_PRESSURE, PRESSURE_TRACE),
+        default_plot=DEFLECTION_VS_PRESSURE.group,
+        attrs={
+            "protocol_parameters_json": json_attr(parameters),
+            "setpoints_kpa": list(sweep.setpoints_kpa),
+        },
+    )
+
+
+def prepared_sweep(protocol: str, parameters: dict[str, Any], sweep: SweepPlan) -> Prepared:
+    def body(context) -> list[dict]:
+        return [r.as_dict() for r in run(context.loop, sweep, context.publish)]
+
+    return Prepared(
+        sweep_spec(protocol, parameters, sweep),
+        body,
+        {"step_count": len(sweep.setpoints_kpa), "planned_duration_s": sweep.planned_duration_s()},
+    )
+
+
+def _prepare(config, values: dict[str, Any], options: RunOptions) -> Prepared:
+    sweep = plan(values, config["sweep"], config["safety"]["max_pressure"])
+    return prepared_sweep(NAME, parameters_record(PARAMETERS, values), sweep)
+
+
+def format_table(steps: list[dict]) -> str:
+    """The step table for people: one row per step, units in the header."""
+    with_direction = len({int(s.get("direction", 0)) for s in steps} - {0}) > 1
+    header = (
+        f"{'step':>4} {'setpoint':>9} {'pressure':>9} {'± std':>7} {'displ.':>8} {'± std':>7} "
+        f"{'rise':>7} {'overshoot':>9} {'settling':>8}" + ("  dir" if with_direction else "") + "\n"
+        f"{'':>4} {'kPa':>9} {'kPa':>9} {'kPa':>7} {'µm':>8} {'µm':>7} "
+        f"{'ms':>7} {'%':>9} {'ms':>8}"
+    )
+    lines = [header]
+
+    def ms(v):
+        return "—" if math.isnan(v) else f"{v * 1e3:.1f}"
+
+    for s in steps:
+        overshoot = "—" if math.isnan(s["overshoot_percent"]) else f"{s['overshoot_percent']:.2f}"
+        lines.append(
+            f"{s['step_index']:>4} {s['setpoint_kpa']:>9.3f} {s['mean_pressure_kpa']:>9.3f} "
+            f"{s['std_pressure_kpa']:>7.3f} {s['mean_displacement_um']:>8.3f} "
+            f"{s['std_displacement_um']:>7.3f} {ms(s['rise_time_s']):>7} {overshoot:>9} "
+            f"{ms(s['settling_time_s']):>8}"
+            + (f"  {DIRECTION_WORDS[int(s.get('direction', 0))]:>4}" if with_direction else "")
+        )
+    return "\n".join(lines)
+
+
+PROTOCOL = Protocol(
+    name=NAME,
+    title="pressure sweep: start to stop by step, displacement per step (Fig. 7)",
+    parameters=PARAMETERS,
+    prepare=_prepare,
+    summary=lambda steps: format_table(steps or []),
+)

@@ -21,22 +21,23 @@ def settle(
     block times and pressures seen on the way (for step metrics). Fails the run loudly if
     it takes longer than `max_s`.
     """
-    start_s = loop.time_s
+    start_s = loop.protocol_time_s  # the protocol's clock: paused time does not count
     times: list[float] = []
     pressures: list[float] = []
     in_band_since: float | None = None
     while True:
         block = loop.step()
-        times.append(block.time_s)
+        now_s = block.protocol_time_s
+        times.append(now_s)
         pressures.append(block.pressure_kpa)
         if abs(block.pressure_kpa - setpoint_kpa) <= band_kpa:
             if in_band_since is None:
-                in_band_since = block.time_s - loop.dt_s
-            if block.time_s - in_band_since >= hold_s - 1e-12:
+                in_band_since = now_s - loop.dt_s
+            if now_s - in_band_since >= hold_s - 1e-12:
                 return times, pressures
         else:
             in_band_since = None
-        if block.time_s - start_s > max_s:
+        if now_s - start_s > max_s:
             raise RunFailed(
                 f"{what} did not settle within {max_s:g} s: pressure {block.pressure_kpa:.3f} kPa"
             )

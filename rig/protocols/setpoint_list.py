@@ -1,0 +1,44 @@
+"""An explicit list of setpoints, visited in the order given ("0, 5, 12, 5, 0 kPa").
+
+The stepped body of the pressure sweep; the order is the operator's, so a list can
+revisit a pressure, go down first, or probe a few points of interest without a sweep.
+"""
+
+from __future__ import annotations
+
+from rig.engine.protocol import Prepared, Protocol, RunOptions, parameters_record
+from rig.parameters import QuantityListParameter, QuantityParameter
+from rig.protocols import pressure_sweep
+
+NAME = "pressure-setpoints"
+PARAMETERS = (
+    QuantityListParameter(
+        "setpoints",
+        "kPa",
+        "0, 5, 12, 5, 0 kPa",
+        "setpoints in the order to visit them",
+        0.0,
+        pressure_sweep.SENSOR_RATED_MAX_KPA,
+    ),
+    QuantityParameter("dwell", "s", "2s", "time held and averaged after settling", 0.0, 3600.0),
+)
+
+
+def _prepare(config, values, options: RunOptions) -> Prepared:
+    sweep = pressure_sweep.plan_setpoints(
+        values["setpoints"],
+        values["dwell"],
+        config["sweep"],
+        config["safety"]["max_pressure"],
+        parameter="setpoints",
+    )
+    return pressure_sweep.prepared_sweep(NAME, parameters_record(PARAMETERS, values), sweep)
+
+
+PROTOCOL = Protocol(
+    name=NAME,
+    title="setpoint list: the given pressures in the given order",
+    parameters=PARAMETERS,
+    prepare=_prepare,
+    summary=lambda steps: pressure_sweep.format_table(steps or []),
+)
