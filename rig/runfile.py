@@ -298,7 +298,9 @@ class RunFileWriter:
                 self._file.close()
         finally:
             self._file = None
-            with h5py.File(self.path, "r+", libver="latest") as f:
+            # no file lock: a viewer holding the file open (SWMR, h5web, silx) must not stop
+            # the final status from being written
+            with h5py.File(self.path, "r+", libver="latest", locking=False) as f:
                 f.attrs["status"] = status
                 f.attrs["error"] = (error or "") + write_error
                 f.attrs["finished_at"] = utc_now_iso()
