@@ -1,6 +1,6 @@
 """AFM air-stream rig controller: configuration, control loop, protocols, run files, CLI.
 
-The Python API (rig/api.py): `rig.run`, `rig.start`, `rig.open_run`, `rig.protocols`.
+The Python API (rig/api.py): `rig.run`, `rig.start`, `rig.open_run`, `rig.available_protocols`.
 They are imported on first use, so `import rig` (and `rig --help`) stays light.
 """
 
@@ -11,7 +11,7 @@ try:
 except PackageNotFoundError:  # running from a source tree that was never installed
     __version__ = "0.0.0+source"
 
-_API = ("run", "start", "open_run", "protocols")
+_API = ("run", "start", "open_run", "available_protocols")
 
 
 def __getattr__(name: str):

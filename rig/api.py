@@ -20,7 +20,7 @@ from rig.engine.delivery import Subscriber
 from rig.engine.protocol import RunOptions
 from rig.engine.runner import RunHandle, execute, prepare
 from rig.protocols.registry import protocol as _protocol
-from rig.protocols.registry import protocols
+from rig.protocols.registry import protocols as available_protocols
 
 
 def _prepared(name: str, parameters: dict[str, Any], run_options: dict[str, Any], config):
@@ -113,4 +113,4 @@ def open_run(path: str | Path, *, follow: bool = False):
     return RunReader(path, follow=follow)
 
 
-__all__ = ["open_run", "protocols", "run", "start"]
+__all__ = ["available_protocols", "open_run", "run", "start"]
