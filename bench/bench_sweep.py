@@ -7,7 +7,10 @@ sized blocks, nothing else) as the baseline, then the full default sweep (loop, 
 safety, HDF5 run file), both as simulated seconds per wall second, and their ratio,
 which says what the rig costs on top of the simulation. Goal (issue 2): the sweep at
 least 50x real time on one core. The numbers vary with the machine and its load; the
-ratio is the comparable figure.
+ratio is the comparable figure. Goal (issue 9): the engine costs nothing measurable,
+the sweep/world ratio no worse than before it (0.56). The third figure runs the same
+sweep with two subscribers (console progress into a null stream, and one taking every
+block summary at the loop rate), to show what watching a run costs.
 """
 
 from __future__ import annotations
@@ -47,15 +50,31 @@ def world_only(config, simulated_s: float) -> float:
     return world.time_s / (time.perf_counter() - start)
 
 
-def full_sweep(config) -> tuple[float, float, int]:
+def full_sweep(config, subscribers=()) -> tuple[float, float, int]:
     values = parse_all(pressure_sweep.PARAMETERS, {})
     with tempfile.TemporaryDirectory() as folder:
         start = time.perf_counter()
-        outcome = run_sweep(config, values, Path(folder))
+        outcome = run_sweep(config, values, Path(folder), subscribers=subscribers)
         wall = time.perf_counter() - start
         size = os.path.getsize(outcome.path)
     assert outcome.status == "complete", outcome.error
     return outcome.simulated_time_s, wall, size
+
+
+class _Blocks:
+    kinds = {"block", "step-finished"}
+
+    def __init__(self) -> None:
+        self.count = 0
+
+    def __call__(self, event) -> None:
+        self.count += 1
+
+
+def watched_subscribers():
+    from rig.engine.console import ConsoleProgress
+
+    return [ConsoleProgress(open(os.devnull, "w"), bar=False), _Blocks()]
 
 
 def main() -> None:
@@ -72,6 +91,12 @@ def main() -> None:
             f"run {i + 1}: world alone {baseline:6.1f}x real time | default sweep "
             f"{simulated_s:.1f} s simulated in {wall_s:.2f} s wall = {speed:5.1f}x real time "
             f"(goal 50x) | sweep/world {speed / baseline:.2f} | file {size / 1e6:.1f} MB"
+        )
+        simulated_s, wall_s, _ = full_sweep(config, watched_subscribers())
+        watched = simulated_s / wall_s
+        print(
+            f"       watched by 2 subscribers (progress + every block): {watched:5.1f}x real "
+            f"time | sweep/world {watched / baseline:.2f}"
         )
 
 

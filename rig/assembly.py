@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from drivers.compressor import Compressor
 from drivers.errors import DeviceError
 from drivers.interfaces import AnalogInputStream, PwmOutput, Stage
+from rig.backends import backend as backend_of
 from rig.config import CHANNEL_NAMES, RigConfig
 from rig.errors import UsageError
 
@@ -86,8 +87,7 @@ def assemble(
         "nidaqmx-sim": _assemble_nidaqmx_sim,
         "pwm-board-sim": _assemble_pwm_board_sim,
     }
-    if backend not in builders:
-        raise UsageError(f"unknown backend {backend!r}; use one of {', '.join(builders)}")
+    backend_of(backend)  # UsageError for a name the registry does not know
     wanted = config.channels_named(channels)
     with contextlib.ExitStack() as stack:
         rig = builders[backend](config, seed, stack, wanted, world_overrides or {})

@@ -15,10 +15,9 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from calibration.records import KINDS, CalibrationError, CalibrationRecord, store_for
+from rig.backends import is_hardware
 from rig.config import RigConfig
 from rig.errors import UsageError
-
-HARDWARE_BACKENDS = ("nidaqmx",)
 
 
 @dataclass
@@ -56,7 +55,7 @@ def select_records(
     except CalibrationError as exc:
         raise UsageError(str(exc)) from None
     use = CalibrationUse({}, str(store.directory))
-    hardware = backend in HARDWARE_BACKENDS
+    hardware = is_hardware(backend)
     max_age_s = config["rig"]["calibration_max_age"]
     now = now or datetime.now(UTC)
     for kind in needed + tuple(k for k in optional if k in current and k not in needed):

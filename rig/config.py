@@ -16,11 +16,11 @@ from pathlib import Path
 from typing import Any
 
 from drivers.interfaces import AnalogChannel
+from rig.backends import BACKENDS
 from rig.errors import UsageError
 from rig.units import to_unit
 
 REQUIRED = object()
-BACKENDS = ("sim", "nidaqmx", "nidaqmx-sim", "pwm-board-sim")
 CHANNEL_NAMES = ("pressure_sensor_output", "sensor_supply", "deflection_signal")
 """The channels every run acquires."""
 OPTIONAL_CHANNEL_NAMES = ("stage_x_signal", "stage_y_signal", "stage_z_signal")

@@ -168,7 +168,11 @@ class RunFileWriter:
             group.attrs["NX_class"] = "NXcollection"
             for column in columns:
                 d = group.create_dataset(
-                    column.name, shape=(0,), maxshape=(None,), dtype=column.dtype, chunks=(4096,)
+                    column.name,
+                    shape=(0,),
+                    maxshape=(None,),
+                    dtype=column.dtype,
+                    chunks=(_chunk_rows(column.dtype),),
                 )
                 d.attrs["units"] = column.unit
                 d.attrs["long_name"] = f"{column.description} ({column.unit})"
@@ -307,6 +311,13 @@ class RunFileWriter:
                 for key, value in (extra_attrs or {}).items():
                     f.attrs[key] = value
                 f["entry"].create_dataset("end_time", data=f.attrs["finished_at"])
+
+
+def _chunk_rows(dtype: str) -> int:
+    """4096 rows of numbers a chunk; text columns (the event log) in chunks of ~32 kB, so
+    a run with a few events does not carry a megabyte of empty strings."""
+    itemsize = np.dtype(dtype).itemsize
+    return 4096 if itemsize <= 8 else max(64, 32_768 // itemsize)
 
 
 def json_attr(value: Any) -> str:

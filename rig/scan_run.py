@@ -10,6 +10,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from rig.backends import is_hardware
 from rig.config import RigConfig
 from rig.engine.events import LineFinished, Progress
 from rig.engine.protocol import Prepared, Protocol, RunOptions
@@ -24,7 +25,6 @@ IMAGE_PIXELS = 512
 NOMINAL_STAGE_RANGES_UM = {"x": 50.0, "y": 50.0, "z": 20.0}
 """The paper's Nano-M350: the plan is checked against these before anything opens, and
 against the ranges the stage itself reports before it moves."""
-HARDWARE_BACKENDS = ("nidaqmx",)
 
 
 @dataclass
@@ -219,7 +219,7 @@ def prepare_scan(
         config, needed, backend=backend, calibration_dir=calibration_dir, accept_calibration=True
     )
     factor = use.records["aero"].values["effective_pressure_factor"] if needs_air else None
-    speed_limit = _madlib_speed_limit if backend in HARDWARE_BACKENDS else None
+    speed_limit = _madlib_speed_limit if is_hardware(backend) else None
     scan = grating_scan.plan(
         values,
         lines=lines,
@@ -233,7 +233,7 @@ def prepare_scan(
         sample_rate_hz=config["daq"]["sample_rate"],
         retrace=retrace,
     )
-    simulated = backend not in HARDWARE_BACKENDS
+    simulated = not is_hardware(backend)
     spec = RunSpec(
         protocol=protocol,
         needed_calibration=needed,

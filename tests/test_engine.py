@@ -262,3 +262,32 @@ def test_the_protocol_registry_declares_every_parameter_with_unit_and_default():
             described = p.describe()
             assert described["help"]
             p.default_value()  # every default parses against its own declaration
+
+
+def test_console_progress_is_a_bar_on_a_terminal_and_lines_elsewhere(tmp_path):
+    import io
+
+    from rig.engine.console import ConsoleProgress
+
+    bar_stream, line_stream = io.StringIO(), io.StringIO()
+    rig.run(
+        "pressure-sweep",
+        out=tmp_path,
+        subscribers=[ConsoleProgress(bar_stream, bar=True), ConsoleProgress(line_stream)],
+        **SHORT,
+    )
+    bar = bar_stream.getvalue()
+    assert "3/3 steps" in bar and "kPa" in bar and "µm" in bar and "left" in bar
+    lines = line_stream.getvalue().splitlines()
+    assert len(lines) == 3 and lines[0].startswith("step   1/3  setpoint   0.000 kPa")
+    assert "left" in lines[0] and "(sample clock)" in lines[-1]
+
+
+def test_one_backend_registry_tells_simulated_from_hardware():
+    from rig.backends import BACKENDS, backend, is_hardware
+    from rig.config import BACKENDS as CONFIG_BACKENDS
+
+    assert CONFIG_BACKENDS == BACKENDS
+    assert [b for b in BACKENDS if is_hardware(b)] == ["nidaqmx"]
+    with pytest.raises(UsageError, match="unknown backend 'labview'"):
+        backend("labview")

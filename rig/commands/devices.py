@@ -11,7 +11,9 @@ import contextlib
 import json
 import sys
 
-from rig.config import BACKENDS, RigConfig, load_config
+from rig.backends import BACKENDS
+from rig.backends import backend as backend_of
+from rig.config import RigConfig, load_config
 
 
 def register(subparsers) -> None:
@@ -23,7 +25,7 @@ def register(subparsers) -> None:
 
 
 def _daq(config: RigConfig, backend: str, stack: contextlib.ExitStack) -> dict:
-    if backend in ("sim", "pwm-board-sim"):
+    if backend_of(backend).in_process_daq:
         from drivers.usb6361_spec import AI_MAX_AGGREGATE_RATE_HZ, AI_RANGES_V
 
         return {
@@ -83,7 +85,7 @@ def _stage(config: RigConfig, backend: str, stack: contextlib.ExitStack) -> dict
 
     s = config["stage"]
     library = None
-    if backend != "nidaqmx":
+    if backend_of(backend).simulated:
         from sim_backends.fake_madlib import FakeMadlib
 
         library = FakeMadlib()

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from rig.backends import BACKENDS
 from rig.commands._run import (
     add_metadata_options,
     given_values,
@@ -15,7 +16,6 @@ from rig.commands._run import (
     refuse_mixed,
     run_protocol,
 )
-from rig.config import BACKENDS
 from rig.errors import UsageError
 from rig.parameters import add_options
 from rig.protocols import pressure_sweep, setpoint_list
