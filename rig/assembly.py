@@ -148,12 +148,18 @@ def _nidaq_devices(config: RigConfig, grpc_address: str | None, stack, channels)
     """The NI-DAQmx session and AI stream; the session closes after every task on it."""
     from drivers.nidaq import NidaqAnalogInput, NidaqSession
 
+    # every wait on the DAQ is bounded by the loop watchdog's timeout: a read that takes
+    # longer is a stall, and a device server that does not answer at all must not hang
+    # the rig (each call's deadline is a second longer, so a read timeout arrives first)
+    stall_s = config["safety"]["watchdog_timeout"]
     try:
-        session = NidaqSession(config["daq"]["device"], grpc_address)
+        session = NidaqSession(config["daq"]["device"], grpc_address, call_timeout_s=stall_s + 1)
     except ValueError as exc:
         raise UsageError(f"[daq] {exc}") from None
     stack.callback(session.close)
-    daq = NidaqAnalogInput(session, channels, sample_rate_hz=config["daq"]["sample_rate"])
+    daq = NidaqAnalogInput(
+        session, channels, sample_rate_hz=config["daq"]["sample_rate"], read_timeout_s=stall_s
+    )
     stack.callback(daq.close)
     return session, daq
 

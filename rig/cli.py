@@ -58,9 +58,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from rig.engine.signals import install_process_handlers
+
+    control = install_process_handlers()
     try:
         args = build_parser().parse_args(argv)
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        if control.stop_reason is not None and code == 0:
+            # the request came when there was no run to stop (before it, or after it had
+            # completed): the command still ends as stopped, with its files complete
+            print(f"rig: {control.stop_reason}; what was done is complete", file=sys.stderr)
+            return 1
+        return code
     except UsageError as exc:
         from rig.parameters import ParameterError
 
@@ -70,9 +79,9 @@ def main(argv: list[str] | None = None) -> int:
     except RunFailed as exc:
         print(f"rig: run failed: {exc}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # only where no handler was installed (not the main thread)
         print("rig: interrupted", file=sys.stderr)
-        return 130
+        return 1
     except Exception as exc:  # last resort: one line, never a traceback
         print(f"rig: error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1

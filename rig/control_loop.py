@@ -9,6 +9,7 @@ same code runs both and a simulated run is repeatable sample for sample.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -95,6 +96,7 @@ class PressureLoop:
         asked for then takes effect at the next block where it is allowed."""
         self.paused_s = 0.0
         self._paused = False
+        self._last_block_wall_s: float | None = None
 
     @property
     def last_block_v(self) -> np.ndarray:
@@ -150,6 +152,7 @@ class PressureLoop:
     def start(self) -> None:
         self.compressor.start()
         self.daq.start()
+        self._last_block_wall_s = time.monotonic()
 
     def regulate(self, setpoint_kpa: float | None, step_index: int) -> None:
         """Hold `setpoint_kpa` from the next block on; None (or 0) means pump off."""
@@ -185,11 +188,16 @@ class PressureLoop:
             self._log_block(float("nan"), float("nan"))
         mean_output_v, mean_supply_v, mean_pickup_v = sums / blocks
         self.sensor = self.sensor.zeroed(mean_output_v, mean_supply_v)
+        self.safety.zeroed(self.sensor.offset_fraction)
         self.pickup = self.pickup.zeroed(mean_pickup_v)
         return float(mean_output_v / mean_supply_v), float(mean_pickup_v)
 
     def _check_safety(
-        self, output_v: np.ndarray, supply_v: np.ndarray, peak_pressure_kpa: float | None = None
+        self,
+        output_v: np.ndarray,
+        supply_v: np.ndarray,
+        peak_pressure_kpa: float | None = None,
+        peak_ratio: float | None = None,
     ) -> None:
         """Watchdog, sensor faults and overpressure on the block just read."""
         n = output_v.shape[0]
@@ -201,9 +209,9 @@ class PressureLoop:
                 f"before t = {time_s:.3f} s; the watchdog switched the pump off"
             )
         if peak_pressure_kpa is None:
-            ratio_peak = float(np.max(output_v / supply_v))
+            peak_ratio = float(np.max(output_v / supply_v))
             peak_pressure_kpa = (
-                ratio_peak - self.sensor.offset_fraction
+                peak_ratio - self.sensor.offset_fraction
             ) / self.sensor.sensitivity_per_kpa
         self.safety.check(
             self.sensor,
@@ -211,12 +219,25 @@ class PressureLoop:
             mean_supply_v=self.last_supply_v,
             peak_pressure_kpa=peak_pressure_kpa,
             time_s=time_s,
+            peak_ratio=peak_ratio,
         )
 
     def _read_block(self) -> None:
         self.daq.read_into(self._block_v)
         if self.watchdog is not None:
             self.watchdog.kick()
+            now_s = time.monotonic()
+            gap_s = now_s - (self._last_block_wall_s or now_s)
+            self._last_block_wall_s = now_s
+            if gap_s > self.watchdog.timeout_s and not self.watchdog.expired:
+                # the whole process stood still (suspended, starved): its watchdog thread
+                # too, so the loop checks for itself before it drives anything again
+                self.compressor.off()
+                raise SafetyTrip(
+                    f"the loop was held up for {gap_s:.2f} s of wall time before t = "
+                    f"{self.time_s:.3f} s (limit {self.watchdog.timeout_s:g} s): the process "
+                    "was frozen or starved; the pump was switched off"
+                )
         self.run_file.append_raw(self._block_v)
 
     def step(self) -> BlockStats:
@@ -230,6 +251,7 @@ class PressureLoop:
         supply_v = self._block_v[self._i_supply]
         pressure = self._pressure_kpa
         np.divide(output_v, supply_v, out=pressure)
+        peak_ratio = float(pressure.max())  # the raw ratio: judged without any calibration
         pressure -= self.sensor.offset_fraction
         pressure /= self.sensor.sensitivity_per_kpa
         displacement = self._displacement_um
@@ -237,7 +259,9 @@ class PressureLoop:
         displacement *= self.pickup.sensitivity_nm_per_v * 1e-3
         time_s = self.time_s
         n = pressure.shape[0]
-        self._check_safety(output_v, supply_v, peak_pressure_kpa=float(pressure.max()))
+        self._check_safety(
+            output_v, supply_v, peak_pressure_kpa=float(pressure.max()), peak_ratio=peak_ratio
+        )
         p_sum = float(pressure.sum())
         d_sum = float(displacement.sum())
         stats = BlockStats(
@@ -259,6 +283,7 @@ class PressureLoop:
         # written every iteration, also when off: a PWM board's watchdog counts on it
         self.compressor.set_drive(drive)
         stats.duty_fraction = self.compressor.pwm.duty_fraction
+        self.safety.check_plausible(stats.duty_fraction, stats.pressure_kpa, time_s)
         self.last = stats
         self._log_block(stats.pressure_kpa, stats.displacement_um)
         return stats
@@ -291,14 +316,20 @@ class PressureLoop:
             )
 
     def shutdown(self) -> list[str]:
-        """Pump off, acquisition stopped. Always runs every part; returns what failed."""
+        """Pump off, acquisition stopped. Always runs every part; returns what failed.
+
+        `pump_off_confirmed` says afterwards whether the device took the pump-off command
+        (a file must not claim a duty of 0 that was never confirmed)."""
         problems = []
+        self.pump_off_confirmed = False
         for what, action in (
             ("switching the compressor off", self.compressor.off),
             ("stopping the DAQ", self.daq.stop),
         ):
             try:
                 action()
+                if action == self.compressor.off:
+                    self.pump_off_confirmed = True
             except Exception as exc:
                 problems.append(f"{what} failed: {exc}")
         return problems

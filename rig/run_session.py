@@ -11,12 +11,9 @@ run file's event log is one recorder of them.
 
 from __future__ import annotations
 
-import contextlib
 import os
-import signal
 import sys
-import threading
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -34,6 +31,7 @@ from rig.engine.control import RunControl
 from rig.engine.delivery import EventBus
 from rig.engine.events import Event, RunFinished, RunStarted
 from rig.engine.events import Warning as WarningEvent
+from rig.engine.signals import STOP_SIGNALS, stop_on_signals  # noqa: F401 (re-exported)
 from rig.errors import Aborted, RunFailed, UsageError
 from rig.pid import Pid, PidGains
 from rig.provenance import git_commit, software_version
@@ -125,11 +123,16 @@ class RunOutcome(Generic[T]):
 def output_path(out: str | Path, protocol: str) -> Path:
     """A folder gets a timestamped name; a file path is used as given, never overwritten.
 
-    The folder is made (and must be writable) here, before any device is opened.
+    The folder is made (and must be writable) here, before any device is opened, and
+    the name is claimed at once: an empty file is created exclusively, so of two runs
+    given the same --out one gets it and the other is refused before it opens anything.
+    The run file's writer later replaces the claim with the complete file in one step.
     """
     out = Path(out)
+    if out.is_symlink() and not out.exists():
+        raise UsageError(f"--out {out} is a dangling symbolic link; name a file or folder")
     if out.suffix.lower() in (".h5", ".hdf5", ".nxs"):
-        if out.exists():
+        if out.exists() or out.is_symlink():
             raise UsageError(f"--out {out} already exists; run files are never overwritten")
         path = out
     else:
@@ -143,42 +146,23 @@ def output_path(out: str | Path, protocol: str) -> Path:
         raise UsageError(f"--out {out}: cannot make the folder {path.parent} ({exc})") from None
     if not os.access(path.parent, os.W_OK):
         raise UsageError(f"--out {out}: the folder {path.parent} is not writable")
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+    except FileExistsError:
+        raise UsageError(f"--out {path} already exists; run files are never overwritten") from None
+    except OSError as exc:
+        raise UsageError(f"--out {out}: cannot create {path} ({exc.strerror})") from None
+    os.close(fd)
     return path
 
 
-STOP_SIGNALS = tuple(
-    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGBREAK") if hasattr(signal, name)
-)
-"""Ctrl-C, SIGTERM and, on Windows, Ctrl-Break: each ends the run through the shutdown."""
-
-
-@contextlib.contextmanager
-def stop_on_signals(control: RunControl) -> Iterator[None]:
-    """Ctrl-C, SIGTERM (and Ctrl-Break) become stop requests on the run's control.
-
-    The handler only records the request: the loop acts on it at its next block and
-    the run ends through the shutdown, status aborted. Raising from a handler instead
-    would land wherever the interpreter happens to be (inside a weakref callback, say)
-    and can be swallowed there; a recorded request cannot. Outside the main thread
-    (a run started from a window or a notebook) signals are not ours to take.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def handler(signum, frame):
-        name = signal.Signals(signum).name
-        first = control.stop_reason is None
-        control.stop("stopped by Ctrl-C" if name == "SIGINT" else f"stopped by {name}")
-        if not first:
-            print(f"rig: {name} noted; the run is already stopping", file=sys.stderr)
-
-    previous = {sig: signal.signal(sig, handler) for sig in STOP_SIGNALS}
+def release_claim(path: Path) -> None:
+    """Remove a claimed name that never became a run file (still the empty claim)."""
     try:
-        yield
-    finally:
-        for sig, old in previous.items():
-            signal.signal(sig, old)
+        if path.stat().st_size == 0:
+            path.unlink()
+    except OSError:
+        pass
 
 
 def sensor_and_pickup(use: CalibrationUse) -> tuple[Mpxv5050gp, OpticalPickupReadout]:
@@ -350,8 +334,11 @@ def run_procedure(
                     final_attrs.setdefault("pressure_zero_fraction", loop.sensor.offset_fraction)
                     final_attrs.setdefault("deflection_zero_v", loop.pickup.zero_v)
                     shutdown_problems.extend(loop.shutdown())
-                    # the audit trail of the safe state: what the pump was left at
-                    final_attrs["pump_duty_at_close"] = float(rig.compressor.pwm.duty_fraction)
+                    # the audit trail of the safe state: what the pump was left at, only
+                    # when the device confirmed it (a failed pump-off is an error instead)
+                    final_attrs["pump_off_confirmed"] = int(loop.pump_off_confirmed)
+                    if loop.pump_off_confirmed:
+                        final_attrs["pump_duty_at_close"] = float(rig.compressor.pwm.duty_fraction)
                     if rig.stage is not None:  # retract and centre while the loop is stopped
                         try:
                             rig.stage.park()
@@ -385,6 +372,8 @@ def run_procedure(
                 final_attrs["subscribers_json"] = json_attr(bus.report())
             if run_file.created:
                 run_file.close(status, error, {"simulated_time_s": sim_time, **final_attrs})
+            else:
+                release_claim(path)
     if bus is not None:
         bus.publish(RunFinished(sim_time, status=status, error=error, path=str(path)))
     return RunOutcome(path, status, error, result, sim_time, use.warnings, run_file.run_uid)

@@ -12,17 +12,20 @@ Layout (docs/run-file.md is the full description):
     /entry/steps/...       one row per protocol step (sweeps)
     /entry/<plot>          NXdata linking step columns (e.g. deflection vs pressure)
 
-Every dataset exists before SWMR starts; afterwards data is only appended and flushed,
-at least every `flush_interval_s` of wall time, so a crash loses at most that much and
-another process can read the file throughout. The final status is written after the
-SWMR session is closed, by reopening the file normally: attribute writes under SWMR are
-fragile (h5py issue #1910). A file whose status is still "running" with no writer alive
-was interrupted (power cut, SIGKILL); its data up to the last flush is intact.
+Every dataset exists before the file has its name (it is written under a temporary
+name and moved into place); afterwards data is only appended and flushed, the first
+block at once and then at least every `flush_interval_s` of wall time, so a crash loses
+at most that much and another process can read the file throughout. The final status is
+written after the SWMR session is closed, by reopening the file normally: attribute
+writes under SWMR are fragile (h5py issue #1910). A file whose status is still "running"
+with no writer alive was interrupted (power cut, SIGKILL); its data up to the last flush
+is intact.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import time
 import uuid
 from collections.abc import Callable, Sequence
@@ -82,7 +85,7 @@ class RunFileWriter:
         tables: dict[str, Sequence[Column]],
         plots: Sequence[PlotSpec],
         default_plot: str,
-        flush_interval_s: float = 0.25,
+        flush_interval_s: float = 0.2,
         raw_stage_samples: int = 131_072,
         layout_hook: Callable[[h5py.Group], None] | None = None,
     ) -> None:
@@ -114,14 +117,33 @@ class RunFileWriter:
 
     # -- creation -------------------------------------------------------------------
     def create(self, extra_layout: Callable[[h5py.Group], None] | None = None) -> None:
-        """Create the whole layout, then start SWMR. Refuses to overwrite an existing file.
+        """Create the whole layout, then start SWMR. Refuses to overwrite an existing file
+        (an empty file at the path is the run's own claim on the name, and is replaced).
 
+        The layout is written under a temporary name and moved into place in one step, so
+        the file is complete in layout from the moment it has its name: a crash or a
+        signal at any instant leaves either the claim or a file every reader can open.
         `extra_layout(entry)` adds groups known only once the devices are open (the
         instrument's description)."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        f = h5py.File(self.path, "x", libver="latest")
-        self._file = f
+        if self.path.exists() and self.path.stat().st_size > 0:
+            raise FileExistsError(f"{self.path} exists; run files are never overwritten")
+        partial = self.path.with_name(f".{self.path.name}.partial")
+        f = h5py.File(partial, "x", libver="latest")
+        try:
+            self._write_layout(f, extra_layout)
+        except BaseException:
+            f.close()
+            partial.unlink(missing_ok=True)
+            raise
+        f.close()
+        os.replace(partial, self.path)  # atomic; also replaces the empty claim
         self.created = True
+        self._file = h5py.File(self.path, "r+", libver="latest")
+        self._file.swmr_mode = True
+        self._last_flush = time.monotonic()
+
+    def _write_layout(self, f: h5py.File, extra_layout) -> None:
         attrs = {
             "NX_class": "NXroot",
             "default": "entry",
@@ -193,8 +215,6 @@ class RunFileWriter:
             self.layout_hook(entry)
         if extra_layout is not None:
             extra_layout(entry)
-        f.swmr_mode = True
-        self._last_flush = time.monotonic()
 
     # -- appending ------------------------------------------------------------------
     def append_raw(self, block_v: np.ndarray) -> None:
@@ -237,7 +257,10 @@ class RunFileWriter:
         self._rows[table].append(row)
 
     def flush_if_due(self) -> None:
-        if time.monotonic() - self._last_flush >= self.flush_interval_s:
+        """Flush the first block at once, then at least every `flush_interval_s` of wall
+        time: checked once a block, so a crash loses at most the interval plus one block
+        and one flush (0.2 + 0.01 + a few ms: under a quarter of a second)."""
+        if time.monotonic() - self._last_flush >= self.flush_interval_s or self._raw_written == 0:
             self.flush()
 
     def flush(self) -> None:

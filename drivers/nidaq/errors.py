@@ -46,6 +46,11 @@ def as_device_error(exc: BaseException, where: str) -> DeviceError | None:
     if isinstance(exc, nierr.RpcError):
         import grpc
 
+        if exc.rpc_code == grpc.StatusCode.DEADLINE_EXCEEDED:
+            return DeviceTimeoutError(
+                f"{where}: the NI gRPC Device Server did not answer in time (frozen, or its "
+                "host is gone)"
+            )
         if exc.rpc_code == grpc.StatusCode.UNAVAILABLE:
             return DeviceNotFoundError(
                 f"{where}: no NI gRPC Device Server answers (start one with `rig sim-daq`, "

@@ -26,9 +26,13 @@ class NidaqSession:
         self,
         device: str = "Dev1",
         grpc_address: str | None = None,
+        *,
+        call_timeout_s: float = 5.0,
     ) -> None:
         """`device` as NI MAX names it; `grpc_address` "host:port", or None / "" for the
-        local driver (the rig config's [daq] grpc_address defaults to "")."""
+        local driver (the rig config's [daq] grpc_address defaults to "").
+        `call_timeout_s`: the longest any call to a remote server may take (deadline.py);
+        it must exceed the longest read timeout."""
         grpc_address = grpc_address or None
         if not device or "/" in device:
             raise ValueError(f"DAQ device name {device!r}: expected a name like 'Dev1'")
@@ -36,7 +40,9 @@ class NidaqSession:
             raise ValueError(f"DAQ grpc_address {grpc_address!r}: expected 'host:port'")
         self.device = device
         self.grpc_address = grpc_address
+        self.call_timeout_s = call_timeout_s
         self._channel: grpc.Channel | None = None
+        self._raw_channel: grpc.Channel | None = None
 
     @property
     def is_remote(self) -> bool:
@@ -58,10 +64,13 @@ class NidaqSession:
             # No readiness probe here: grpc.channel_ready_future leaves a polling thread that
             # makes close() take 0.2 s. A dead address fails the first RPC with UNAVAILABLE,
             # which errors.py reports as DeviceNotFoundError naming the address.
-            self._channel = grpc.insecure_channel(
+            from drivers.nidaq.deadline import with_default_deadline
+
+            self._raw_channel = grpc.insecure_channel(
                 self.grpc_address,
                 options=[("grpc.max_receive_message_length", _MESSAGE_LIMIT)],
             )
+            self._channel = with_default_deadline(self._raw_channel, self.call_timeout_s)
         return self._channel
 
     def grpc_options(self) -> Any:
@@ -93,6 +102,9 @@ class NidaqSession:
         if self._channel is not None:
             self._channel.close()
             self._channel = None
+        if self._raw_channel is not None:
+            self._raw_channel.close()
+            self._raw_channel = None
 
     def __enter__(self) -> NidaqSession:
         return self

@@ -64,11 +64,13 @@ def run_protocol(
 ) -> int:
     from rig.engine.console import ConsoleProgress
     from rig.engine.runner import execute, prepare
+    from rig.engine.signals import process_control
     from rig.protocols.registry import protocol
 
     definition = protocol(protocol_name)
     prepared = prepare(definition, given, options_from(args), args.config)
-    outcome = execute(prepared, subscribers=[ConsoleProgress()])
+    control = process_control()
+    outcome = execute(prepared, control=control, subscribers=[ConsoleProgress()])
     exists = outcome.path.exists()
     png = None
     if exists and plot is not None:
@@ -97,6 +99,10 @@ def run_protocol(
     if outcome.status != "complete":
         kept = f", data kept in {outcome.path}" if exists else ", no run file written"
         raise RunFailed(f"{outcome.error} (status {outcome.status}{kept})")
+    if control is not None and control.stop_reason is not None:
+        raise RunFailed(
+            f"{control.stop_reason} after the run had completed (status complete, {outcome.path})"
+        )
     return 0
 
 
