@@ -31,6 +31,7 @@ class Compressor:
         self.max_duty_fraction = max_duty_fraction
         self.drive_fraction = 0.0
         self.tripped_because = ""
+        self._trip_pending = ""
         # the control loop and the watchdog thread both command the pump: one at a time,
         # and a trip latches so a late write from the loop cannot switch it back on
         self._lock = threading.Lock()
@@ -55,15 +56,24 @@ class Compressor:
         """
         duty = self.duty_for(drive_fraction)
         with self._lock:
-            if self.tripped_because:
+            if self.tripped_because or self._trip_pending:
                 self.pwm.safe_off()
-                raise CompressorTripped(f"compressor is off: {self.tripped_because}")
+                raise CompressorTripped(f"compressor is off: {self._reason()}")
             self.pwm.set_duty(duty)
+            if self._trip_pending:
+                # a trip came while this write was on its way (a slow device): the write
+                # must not outlive it, so the pump goes off before the loop goes on
+                self.pwm.safe_off()
+                raise CompressorTripped(f"compressor is off: {self._reason()}")
             self.drive_fraction = drive_fraction
         return duty
 
+    def _reason(self) -> str:
+        return self.tripped_because or self._trip_pending
+
     def trip(self, reason: str) -> None:
         """Pump off, latched: for safety trips, from any thread."""
+        self._trip_pending = reason  # seen at once by a write in flight (set_drive)
         with self._lock:
             self.tripped_because = reason
             self.drive_fraction = 0.0

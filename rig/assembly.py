@@ -96,6 +96,26 @@ def assemble(
         yield rig
 
 
+def rig_lock(config: RigConfig, backend: str, with_stage: bool):
+    """The lock a run on real hardware holds on its devices (nothing for a simulated rig)."""
+    if backend_of(backend).simulated:
+        return contextlib.nullcontext()
+    from rig.rig_lock import holding
+
+    return holding(_hardware_resources(config, with_stage))
+
+
+def _hardware_resources(config: RigConfig, with_stage: bool) -> list[str]:
+    """What a run on real hardware takes for itself: the DAQ, a serial board, a stage."""
+    where = config["daq"]["grpc_address"] or "local"
+    resources = [f"daq {where} {config['daq']['device']}"]
+    if config["compressor"]["pwm"] == "serial-board":
+        resources.append(f"serial {config['compressor']['serial_port']}")
+    if with_stage:
+        resources.append(f"stage {config['stage']['serial_number'] or 'first'}")
+    return resources
+
+
 def _open_stage(config: RigConfig, backend: str, rig: AssembledRig, stack) -> Stage:
     park_z_um = config["stage"]["park_z"]
     if rig.world is not None:

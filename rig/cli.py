@@ -63,6 +63,13 @@ def main(argv: list[str] | None = None) -> int:
     control = install_process_handlers()
     try:
         args = build_parser().parse_args(argv)
+        if not getattr(args, "stops_by_request", False):
+            from rig.engine.signals import interrupt_instead
+
+            if control.stop_reason is not None:  # came while the command was starting
+                print(f"rig: {control.stop_reason}", file=sys.stderr)
+                return 1
+            interrupt_instead()
         code = int(args.func(args) or 0)
         if control.stop_reason is not None and code == 0:
             # the request came when there was no run to stop (before it, or after it had

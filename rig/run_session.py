@@ -23,7 +23,7 @@ from drivers.errors import DeviceError
 from drivers.mpxv5050gp import Mpxv5050gp
 from drivers.optical_pickup import OpticalPickupReadout
 from drivers.usb6361_spec import ai_code_width_v, ai_range_for
-from rig.assembly import AssembledRig, assemble
+from rig.assembly import AssembledRig, assemble, rig_lock
 from rig.calibration_check import CalibrationUse, select_records
 from rig.config import CHANNEL_NAMES, RigConfig
 from rig.control_loop import CONTROL_TABLE, PressureLoop
@@ -156,6 +156,31 @@ def output_path(out: str | Path, protocol: str) -> Path:
     return path
 
 
+def _check_room(path: Path, planned_s: float | None, config: RigConfig, channels: int) -> None:
+    """Refuse a run whose file cannot fit on its disk, before anything moves."""
+    import shutil
+
+    if not planned_s:
+        return
+    rate = config["daq"]["sample_rate"]
+    needed = 1.1 * planned_s * rate * channels * 2 + 10e6  # int16 codes, tables, margin
+    free = float(shutil.disk_usage(path.parent).free)
+    what = f"{planned_s:.0f} s of {channels} channels at {rate / 1e3:g} kS/s"
+    if free < needed:
+        raise UsageError(
+            f"the run needs about {needed / 1e6:.0f} MB for {what}, but {path.parent} has "
+            f"only {free / 1e6:.0f} MB free; free some space or choose another --out"
+        )
+    from rig.runfile import file_size_limit_bytes
+
+    limit = file_size_limit_bytes()
+    if limit is not None and limit < needed:
+        raise UsageError(
+            f"the run needs a file of about {needed / 1e6:.0f} MB for {what}, but files are "
+            f"limited to {limit / 1e6:.0f} MB here (ulimit -f)"
+        )
+
+
 def release_claim(path: Path) -> None:
     """Remove a claimed name that never became a run file (still the empty claim)."""
     try:
@@ -236,11 +261,51 @@ def run_procedure(
     for message in use.warnings + [f"override: {o}" for o in use.overrides]:
         (warn or _warn)(f"calibration: {message}")
     sensor, pickup = sensor_and_pickup(use)
+    # the rig is ours before anything is claimed or opened: a second process is refused
+    # here, naming the first, with nothing written
+    with rig_lock(config, backend, spec.with_stage):
+        return _run_locked(
+            config,
+            spec,
+            out,
+            body,
+            seed,
+            backend,
+            use,
+            sensor,
+            pickup,
+            control,
+            bus,
+            metadata,
+            parameters,
+        )
+
+
+def _run_locked(
+    config,
+    spec,
+    out,
+    body,
+    seed,
+    backend,
+    use,
+    sensor,
+    pickup,
+    control,
+    bus,
+    metadata,
+    parameters,
+):
     path = output_path(out, spec.protocol)
     raw_channels = []
     for c in config.channels_named(spec.channels):
         half = ai_range_for(c.min_v, c.max_v)
         raw_channels.append(RawChannel(c.name, c.physical_channel, half, ai_code_width_v(half)))
+    try:
+        _check_room(path, metadata.get("planned_duration_s"), config, len(raw_channels))
+    except UsageError:
+        release_claim(path)
+        raise
     run_file = RunFileWriter(
         path,
         root_attrs={
@@ -372,6 +437,9 @@ def run_procedure(
                 final_attrs["subscribers_json"] = json_attr(bus.report())
             if run_file.created:
                 run_file.close(status, error, {"simulated_time_s": sim_time, **final_attrs})
+                if run_file.close_error:
+                    error = "; ".join(e for e in (error, run_file.close_error) if e)
+                    status = "failed" if status == "complete" else status
             else:
                 release_claim(path)
     if bus is not None:

@@ -37,6 +37,8 @@ from typing import Any
 import h5py
 import numpy as np
 
+from rig.errors import RunFailed
+
 FORMAT = "afm-rig-run"
 FORMAT_VERSION = "1.0"
 STATUSES = ("running", "complete", "aborted", "failed")
@@ -85,7 +87,7 @@ class RunFileWriter:
         tables: dict[str, Sequence[Column]],
         plots: Sequence[PlotSpec],
         default_plot: str,
-        flush_interval_s: float = 0.2,
+        flush_interval_s: float = 0.15,
         raw_stage_samples: int = 131_072,
         layout_hook: Callable[[h5py.Group], None] | None = None,
     ) -> None:
@@ -112,6 +114,10 @@ class RunFileWriter:
         self._file: h5py.File | None = None
         self._last_flush = time.monotonic()
         self.closed = False
+        self.close_error = ""
+        """Why the final status could not be written, if it could not."""
+        self.broken = False
+        """A write failed: nothing more is written but the final status."""
         self.created = False
         """True once this writer made the file: only then is the file ours to close."""
 
@@ -139,8 +145,7 @@ class RunFileWriter:
         f.close()
         os.replace(partial, self.path)  # atomic; also replaces the empty claim
         self.created = True
-        self._file = h5py.File(self.path, "r+", libver="latest")
-        self._file.swmr_mode = True
+        self._file = _open_swmr_writer(self.path)
         self._last_flush = time.monotonic()
 
     def _write_layout(self, f: h5py.File, extra_layout) -> None:
@@ -259,12 +264,49 @@ class RunFileWriter:
     def flush_if_due(self) -> None:
         """Flush the first block at once, then at least every `flush_interval_s` of wall
         time: checked once a block, so a crash loses at most the interval plus one block
-        and one flush (0.2 + 0.01 + a few ms: under a quarter of a second)."""
+        and one flush (0.15 + 0.01 + a few ms: under a quarter of a second)."""
         if time.monotonic() - self._last_flush >= self.flush_interval_s or self._raw_written == 0:
             self.flush()
 
     def flush(self) -> None:
-        """Write everything staged and publish it to readers."""
+        """Write everything staged and publish it to readers; check the disk has room.
+
+        A write that fails (a full disk, a file-size limit, a vanished drive) is a fault
+        of the run, `RunFileWriteError`, and ends it through the shutdown like any other;
+        so is free space falling below `reserve_bytes`, found before HDF5 runs out."""
+        self._check_room()
+        try:
+            self._flush()
+        except Exception as exc:  # h5py raises OSError or RuntimeError for a failed write
+            self.broken = True
+            raise RunFileWriteError(f"writing the run file {self.path} failed: {exc}") from exc
+
+    def _check_room(self) -> None:
+        """Stop while the file can still be closed: HDF5 that runs out of room mid-write
+        leaves a file it cannot close, and a process that can crash on the way out."""
+        if self.broken:
+            raise RunFileWriteError(f"the run file {self.path} could not be written before")
+        free = _free_bytes(self.path.parent)
+        if free is not None and free < self.reserve_bytes:
+            raise RunFileWriteError(
+                f"the disk holding {self.path.parent} has only {free / 1e6:.1f} MB left (the "
+                f"run keeps {self.reserve_bytes / 1e6:.0f} MB free): stopped while the file "
+                "can still be closed"
+            )
+        limit = file_size_limit_bytes()
+        if limit is not None and limit - self.bytes_written < self.reserve_bytes:
+            raise RunFileWriteError(
+                f"the run file has reached {self.bytes_written / 1e6:.1f} MB of the "
+                f"{limit / 1e6:.1f} MB a file may have here (ulimit -f): stopped while the "
+                "file can still be closed"
+            )
+
+    @property
+    def bytes_written(self) -> int:
+        """Bytes of raw data written so far (the bulk of the file)."""
+        return self._raw_written * 2 * len(self.raw_channels)
+
+    def _flush(self) -> None:
         f = self._require_open()
         self._write_raw()
         for table, rows in self._rows.items():
@@ -282,9 +324,17 @@ class RunFileWriter:
         f.flush()
         self._last_flush = time.monotonic()
 
+    @property
+    def reserve_bytes(self) -> float:
+        """Room kept free: 5 MB, one staging buffer and two seconds of raw data."""
+        per_sample = 2 * len(self.raw_channels)
+        return 5e6 + (self._stage.shape[1] + 2.0 * self.sample_rate_hz) * per_sample
+
     def _write_raw(self) -> None:
         if self._staged == 0:
             return
+        if self._staged == self._stage.shape[1]:  # a full buffer between two flushes
+            self._check_room()
         daq = self._require_open()["entry"]["daq"]
         start, end = self._raw_written, self._raw_written + self._staged
         for row, channel in enumerate(self.raw_channels):
@@ -317,23 +367,67 @@ class RunFileWriter:
         self.closed = True
         write_error = ""
         try:
-            if self._file is not None:
+            if self._file is not None and not self.broken:
                 try:
-                    self.flush()
+                    self._flush()
                 except Exception as exc:  # keep going: the status must still be written
                     write_error = f"; the last data write failed: {exc}"
-                self._file.close()
+                try:
+                    self._file.close()
+                except Exception as exc:
+                    write_error += f"; closing the SWMR session failed: {exc}"
         finally:
             self._file = None
-            # no file lock: a viewer holding the file open (SWMR, h5web, silx) must not stop
-            # the final status from being written
-            with h5py.File(self.path, "r+", libver="latest", locking=False) as f:
-                f.attrs["status"] = status
-                f.attrs["error"] = (error or "") + write_error
-                f.attrs["finished_at"] = utc_now_iso()
-                for key, value in (extra_attrs or {}).items():
-                    f.attrs[key] = value
-                f["entry"].create_dataset("end_time", data=f.attrs["finished_at"])
+            try:
+                # no file lock: a viewer holding the file open (SWMR, h5web, silx) must
+                # not stop the final status from being written
+                with h5py.File(self.path, "r+", libver="latest", locking=False) as f:
+                    f.attrs["status"] = status
+                    f.attrs["error"] = (error or "") + write_error
+                    f.attrs["finished_at"] = utc_now_iso()
+                    for key, value in (extra_attrs or {}).items():
+                        f.attrs[key] = value
+                    f["entry"].create_dataset("end_time", data=f.attrs["finished_at"])
+                self.close_error = ""
+            except Exception as exc:  # e.g. the disk is full: say so, never crash
+                self.close_error = f"the final status could not be written: {exc}"
+
+
+class RunFileWriteError(RunFailed):
+    """The run file could not be written: the run must end (rig.errors.RunFailed maps it)."""
+
+
+def _open_swmr_writer(path: Path) -> h5py.File:
+    """Reopen the finished layout straight into SWMR writing, in one call: opening it for
+    writing first and switching to SWMR after would leave, for a moment, a file that a
+    crash marks as open for writing and no SWMR reader can open. No file lock: readers
+    (the window, `rig show`, h5web) must never be able to stop the writer."""
+    from h5py import h5f, h5p
+
+    fapl = h5p.create(h5p.FILE_ACCESS)
+    fapl.set_libver_bounds(h5f.LIBVER_LATEST, h5f.LIBVER_LATEST)
+    fapl.set_file_locking(False, True)
+    fid = h5f.open(os.fsencode(path), h5f.ACC_RDWR | h5f.ACC_SWMR_WRITE, fapl=fapl)
+    return h5py.File(fid)
+
+
+def file_size_limit_bytes() -> int | None:
+    """The largest file this process may write (POSIX RLIMIT_FSIZE); None: no limit."""
+    try:
+        import resource
+    except ImportError:  # Windows has no such limit
+        return None
+    soft, _ = resource.getrlimit(resource.RLIMIT_FSIZE)
+    return None if soft == resource.RLIM_INFINITY else int(soft)
+
+
+def _free_bytes(folder: Path) -> float | None:
+    import shutil
+
+    try:
+        return float(shutil.disk_usage(folder).free)
+    except OSError:
+        return None
 
 
 def _chunk_rows(dtype: str) -> int:

@@ -18,7 +18,7 @@ def register(subparsers) -> None:
     add_common_run_options(parser)
     add_metadata_options(parser)
     parser.add_argument("--json", action="store_true", help="print the bin table as JSON")
-    parser.set_defaults(func=run)
+    parser.set_defaults(func=run, stops_by_request=True)
 
 
 def _bins_json(rows) -> dict:

@@ -40,7 +40,7 @@ def register(subparsers) -> None:
     parser.add_argument("--gwy", type=Path, default=None, help="export the image to Gwyddion")
     add_common_run_options(parser)
     parser.add_argument("--json", action="store_true", help="print the analysis as JSON")
-    parser.set_defaults(func=run)
+    parser.set_defaults(func=run, stops_by_request=True)
 
 
 def _lines(text: str) -> int:

@@ -8,6 +8,8 @@ say) and can be swallowed there; a recorded request cannot.
 The command line installs a handler for its whole life (`process_control`), so a signal
 that arrives before the run has started, or after it ended (while the plot is drawn),
 is kept too and ends the command with exit 1 and one line, not a traceback or -15.
+Commands that run no protocol (a server, a model study) are interrupted as usual
+(`interrupt_instead`): for them a recorded request would never be looked at.
 Outside the main thread (a run started from a window or a notebook) signals are not
 ours to take.
 """
@@ -26,6 +28,7 @@ STOP_SIGNALS = tuple(
     getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGBREAK") if hasattr(signal, name)
 )
 _PROCESS_CONTROL: RunControl | None = None
+_INTERRUPT = False
 
 
 def _reason(signum: int) -> str:
@@ -33,8 +36,10 @@ def _reason(signum: int) -> str:
     return "stopped by Ctrl-C" if name == "SIGINT" else f"stopped by {name}"
 
 
-def _handler_for(control: RunControl):
+def _handler_for(control: RunControl, *, process_wide: bool = False):
     def handler(signum, frame):
+        if process_wide and _INTERRUPT:
+            raise KeyboardInterrupt
         first = control.stop_reason is None
         control.stop(_reason(signum))
         if not first:
@@ -50,8 +55,15 @@ def install_process_handlers() -> RunControl:
     _PROCESS_CONTROL = RunControl()
     if threading.current_thread() is threading.main_thread():
         for sig in STOP_SIGNALS:
-            signal.signal(sig, _handler_for(_PROCESS_CONTROL))
+            signal.signal(sig, _handler_for(_PROCESS_CONTROL, process_wide=True))
     return _PROCESS_CONTROL
+
+
+def interrupt_instead() -> None:
+    """From now on a stop signal interrupts (KeyboardInterrupt): for commands whose work
+    is not a run with a control loop to act on the request."""
+    global _INTERRUPT
+    _INTERRUPT = True
 
 
 def process_control() -> RunControl | None:
