@@ -49,7 +49,9 @@ def world_parameters(config: RigConfig, overrides: dict | None = None):
     from sim_backends.world import WorldParameters
 
     overrides = dict(overrides or {})
-    faults = FaultScript(**{f"{k}_s": v for k, v in config.sim_faults_s.items()})
+    faults = FaultScript(
+        **{f"{k}_s": v for k, v in config.sim_faults_s.items()}, wiring=config.sim_wiring_faults
+    )
     tip = TipParameters(
         cantilever=overrides.pop("cantilever", "stiff"), preset=overrides.pop("preset", "tuned")
     )

@@ -89,7 +89,16 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "max_pressure": Key(float, "kPa", 0.5, 50.0),
         "watchdog_timeout": Key(float, "s", 0.05, 60.0),
     },
+    "selftest": {  # optional section: the bands `rig selftest` holds the line to
+        "line_time_constant_min": Key(float, "s", 1e-3, 10.0, default="40ms"),
+        "line_time_constant_max": Key(float, "s", 1e-3, 10.0, default="120ms"),
+        "pump_test_drive": Key(float, None, 0.01, 0.5, default=0.2),
+        "pump_rise_min": Key(float, "kPa", 0.05, 20.0, default="1kPa"),
+        "pump_rise_time_max": Key(float, "s", 0.005, 5.0, default="0.25s"),
+    },
 }
+OPTIONAL_SCHEMA_SECTIONS = {"selftest"}
+"""Schema sections that may be left out: every key then takes its default."""
 CHANNEL_SCHEMA = {
     "physical": Key(str),
     "min": Key(float, "V", -10.0, 10.0),
@@ -97,7 +106,7 @@ CHANNEL_SCHEMA = {
     "terminal": Key(str, choices=("RSE", "NRSE", "DIFF"), default="RSE"),
 }
 OPTIONAL_SECTIONS = {"sim"}
-SIM_KEYS = {"seed", "faults", "pace"}
+SIM_KEYS = {"seed", "faults", "pace", "wiring_faults"}
 FAULT_KEYS = (
     "sensor_wire_open_at",
     "sensor_output_shorted_at",
@@ -119,6 +128,8 @@ class RigConfig:
     sim_faults_s: dict[str, float]
     sim_pace: float = 0.0
     """Simulated DAQ speed as a multiple of real time; 0 = as fast as the host can."""
+    sim_wiring_faults: tuple[str, ...] = ()
+    """Wiring and plumbing faults built into the simulated rig (rig/selftest/causes.py)."""
 
     def __getitem__(self, section: str) -> dict[str, Any]:
         return self.values[section]
@@ -161,6 +172,7 @@ class RigConfig:
             "seed": self.sim_seed,
             "faults_s": dict(self.sim_faults_s),
             "pace": self.sim_pace,
+            "wiring_faults": list(self.sim_wiring_faults),
         }
         return out
 
@@ -199,6 +211,8 @@ def parse_config(text: str, *, source: str) -> RigConfig:
             problems.append(f"unknown section [{section}]")
     for section, keys in SCHEMA.items():
         given = raw.get(section)
+        if given is None and section in OPTIONAL_SCHEMA_SECTIONS:
+            given = {}
         if given is None:
             problems.append(f"missing section [{section}]")
             continue
@@ -216,11 +230,27 @@ def parse_config(text: str, *, source: str) -> RigConfig:
             pace = _read_value("[sim] pace", sim["pace"], Key(float, None, 0.0, 1000.0))
         except UsageError as exc:
             problems.append(str(exc))
+    wiring_faults = _read_wiring_faults(sim, problems)
     if not problems:
         _cross_checks(values, channels, problems)
     if problems:
         raise UsageError(f"config {source}: " + "; ".join(problems))
-    return RigConfig(source, text, values, channels, seed, faults, pace)
+    return RigConfig(source, text, values, channels, seed, faults, pace, wiring_faults)
+
+
+def _read_wiring_faults(sim: Any, problems: list[str]) -> tuple[str, ...]:
+    """`[sim] wiring_faults = ["leak", ...]`: faults the simulated rig is built with."""
+    from rig.selftest.causes import INJECTABLE_CAUSES
+
+    given = sim.get("wiring_faults", []) if isinstance(sim, dict) else []
+    if not isinstance(given, list) or not all(isinstance(g, str) for g in given):
+        problems.append("[sim] wiring_faults must be a list of fault names")
+        return ()
+    for name in given:
+        if name not in INJECTABLE_CAUSES:
+            known = ", ".join(INJECTABLE_CAUSES)
+            problems.append(f"[sim] wiring_faults: unknown fault {name!r} (known: {known})")
+    return tuple(given)
 
 
 def _read_table(section, given, keys, problems, extra=frozenset()) -> dict[str, Any]:
@@ -325,6 +355,9 @@ def _read_sim(sim: Any, problems: list[str]) -> tuple[int, dict[str, float]]:
 
 
 def _cross_checks(values, channels, problems) -> None:
+    selftest = values["selftest"]
+    if selftest["line_time_constant_min"] >= selftest["line_time_constant_max"]:
+        problems.append("[selftest] line_time_constant_min must be below line_time_constant_max")
     compressor = values["compressor"]
     if compressor["stall_duty"] >= compressor["max_duty"]:
         problems.append("[compressor] stall_duty must be below max_duty")

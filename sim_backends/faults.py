@@ -7,7 +7,7 @@ None means the fault never happens.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 
 @dataclass(frozen=True)
@@ -20,6 +20,8 @@ class FaultScript:
     """The pump runs at full duty whatever it is told (a failed driver transistor)."""
     daq_overflow_at_s: float | None = None
     """The DAQ's buffer overflows (the host fell behind): the next read fails."""
+    wiring: tuple[str, ...] = field(default=())
+    """Wiring and plumbing faults present from the start (sim_backends/wiring_faults.py)."""
 
     @classmethod
     def from_mapping(cls, values: dict[str, float]) -> FaultScript:

@@ -23,6 +23,9 @@ class OpticalPickupParameters:
     """About 1 nm rms of displacement at 1.5 V/µm over the DAQ bandwidth."""
     offset_v: float = 0.0
     """Focus set so that the lever at rest reads 0 V."""
+    rest_offset_m: float = 0.0
+    """Where the lever at rest is from focus (0: focused on it; a misadjusted focus puts
+    it elsewhere, up to beyond the linear zone)."""
 
 
 class OpticalPickup:
@@ -34,7 +37,8 @@ class OpticalPickup:
     ) -> None:
         """`noise` is standard normal, one per sample; it is scaled here."""
         p = self.params
-        np.minimum(downward_displacement_m, p.linear_half_range_m, out=out_v)
+        np.add(downward_displacement_m, p.rest_offset_m, out=out_v)
+        np.minimum(out_v, p.linear_half_range_m, out=out_v)
         np.maximum(out_v, -p.linear_half_range_m, out=out_v)
         out_v *= p.sensitivity_v_per_m
         out_v += p.offset_v

@@ -24,6 +24,7 @@ from sim_backends.pneumatics import PneumaticLine, PneumaticParameters
 from sim_backends.pressure_sensor import PressureSensorParameters, SimulatedPressureSensor
 from sim_backends.sample import GlassSample, GratingSample
 from sim_backends.tip import Tip, TipParameters
+from sim_backends.wiring_faults import WiringFaults
 from sim_backends.world_stage import WorldStage, WorldStageParameters
 
 SIGNALS = (
@@ -60,7 +61,11 @@ class SimWorld:
         self.params = params or WorldParameters()
         self.sample_rate_hz = self.params.sample_rate_hz
         self.rng = np.random.default_rng(seed)
-        self.line = PneumaticLine(self.params.pneumatics, self.sample_rate_hz)
+        # a rig built with wiring or plumbing faults: its parts' physics and wiring change
+        self.wiring = WiringFaults(tuple(self.params.faults.wiring))
+        self.line = PneumaticLine(
+            self.wiring.pneumatics(self.params.pneumatics), self.sample_rate_hz
+        )
         self.pressure_sensor = SimulatedPressureSensor(
             self.params.pressure_sensor, self.sample_rate_hz
         )
@@ -68,7 +73,7 @@ class SimWorld:
         self.tip = Tip(self.params.tip, self.lever, 1.0 / self.sample_rate_hz)
         self.stage = WorldStage(self.params.stage, self.sample_rate_hz)
         self.sample = self.params.sample
-        self.pickup = OpticalPickup(self.params.pickup)
+        self.pickup = OpticalPickup(self.wiring.pickup(self.params.pickup))
         self.faults = self.params.faults
         self.sample_index = 0
         self.commanded_duty_fraction = 0.0
@@ -92,8 +97,8 @@ class SimWorld:
     def _effective_duty(self, time_s: float) -> float:
         stuck = self.faults.pump_stuck_on_at_s
         if stuck is not None and time_s >= stuck:
-            return 1.0
-        return self.commanded_duty_fraction
+            return self.wiring.pump_duty(1.0)
+        return self.wiring.pump_duty(self.commanded_duty_fraction)
 
     def _buffers(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         buffers = self._scratch.get(n)
@@ -120,7 +125,7 @@ class SimWorld:
         if stuck is not None and t0 <= stuck < t0 + n / self.sample_rate_hz:
             # the fault starts inside this block: resolved at block boundaries, i.e. within
             # one loop period, which is as fine as anything downstream can see it
-            self.line.command_duty(1.0)
+            self.line.command_duty(self.wiring.pump_duty(1.0))
         physics, noise = self._buffers(n)
         line_pa, sensed_pa, displacement_m, pickup_v, surface_m = physics[:5]
         stage_um = physics[5:8]
@@ -139,7 +144,8 @@ class SimWorld:
         surface = self._surface_under_tip(stage_um, surface_m)
         self.tip.downward_displacement_m(line_pa, surface, displacement_m)
         self.pickup.output_v(displacement_m, noise[1], pickup_v)
-        for row, name in enumerate(signals):
+        for row, terminal in enumerate(signals):
+            name = self.wiring.source_of(terminal)  # what is wired to that terminal
             if name == "pressure_sensor_output":
                 out_v[row] = sensor_v
             elif name == "deflection_signal":
@@ -161,6 +167,10 @@ class SimWorld:
                 out_v[row].fill(supply_v + noise_v)
             else:
                 raise KeyError(f"the simulated world has no signal {name!r}; it has {SIGNALS}")
+        if self.wiring.present:
+            self.wiring.at_terminals(
+                out_v, signals, self.sample_index, self.sample_rate_hz, self.rng
+            )
         self.sample_index += n
 
     def _surface_under_tip(self, stage_um: np.ndarray, out_m: np.ndarray) -> np.ndarray | None:
