@@ -25,6 +25,7 @@ COMMAND_MODULES = (
     "rig.commands.calibrate",
     "rig.commands.model",
     "rig.commands.devices",
+    "rig.commands.selftest",
     "rig.commands.sim_daq",
 )
 

@@ -1,0 +1,91 @@
+"""The selftest's PNG: the pressure trace with each check's stretch, the noise spectra of
+the rest record with the mains lines marked, and the verdicts."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from rig.plotting import _pyplot
+from rig.selftest.spectrum import MAINS_FREQUENCIES_HZ, amplitude_spectrum
+
+COLOURS = {"pass": "tab:green", "warn": "tab:orange", "fail": "tab:red"}
+SPECTRUM_MAX_HZ = 400.0
+
+
+def _raw_v(f: h5py.File, channel: str, start: int, stop: int) -> np.ndarray:
+    d = f["entry/daq"][channel]
+    return d[start:stop].astype(float) * d.attrs["scale_factor"] + d.attrs["add_offset"]
+
+
+def plot_selftest(run_path: Path, png_path: Path) -> Path:
+    plt = _pyplot()
+    with h5py.File(run_path, "r", libver="latest", swmr=True) as f:
+        control = f["entry/control"]
+        t = control["time_s"][()]
+        p = control["pressure_kpa"][()]
+        duty = control["duty_fraction"][()]
+        table = f["entry/selftest"]
+        names = [n.decode() for n in table["name"][()]]
+        statuses = [s.decode() for s in table["status"][()]]
+        starts, ends = table["start_time_s"][()], table["end_time_s"][()]
+        report = json.loads(f.attrs.get("selftest_json", "{}") or "{}")
+        rate = float(f["entry/daq"].attrs["sample_rate_hz"])
+        title = (
+            f"selftest {f.attrs['run_uid'][:8]}: {report.get('status', '?')} "
+            f"(run {f.attrs['status']}, {f.attrs.get('simulated_time_s', 0.0):.2f} s of "
+            "sample clock)"
+        )
+        spectra = {}
+        noise = [i for i, n in enumerate(names) if n.startswith("noise:")]
+        for i in noise:
+            channel = names[i].split(":", 1)[1]
+            a, b = int(round(starts[i] * rate)) - 1, int(round(ends[i] * rate))
+            spectra[channel] = amplitude_spectrum(_raw_v(f, channel, max(a, 0), b), rate)
+    fig, (ax1, ax2, ax3) = plt.subplots(
+        3, 1, figsize=(10, 12), constrained_layout=True, height_ratios=(3, 3, 2.4)
+    )
+    ax1.plot(t, p, lw=0.8, label="line pressure (block mean)")
+    seen = set()
+    for name, status, a, b in zip(names, statuses, starts, ends, strict=True):
+        if name.startswith("noise:") or (a, b) in seen:
+            continue
+        seen.add((a, b))
+        ax1.axvspan(a, b, color=COLOURS[status], alpha=0.15)
+        ax1.text(
+            a, 1.0, name, rotation=90, va="top", fontsize=7, transform=ax1.get_xaxis_transform()
+        )
+    ax1.set_xlabel("sample-clock time (s)")
+    ax1.set_ylabel("pressure (kPa)")
+    ax1.set_title(title)
+    ax1.grid(True, alpha=0.3)
+    twin = ax1.twinx()
+    twin.plot(t, duty, lw=0.6, color="grey", alpha=0.7)
+    twin.set_ylabel("PWM duty (fraction, grey)")
+    twin.set_ylim(0, 1.05)
+    for channel, (freq, amp) in spectra.items():
+        keep = (freq > 0) & (freq <= SPECTRUM_MAX_HZ)
+        ax2.semilogy(freq[keep], np.maximum(amp[keep], 1e-7) * 1e3, lw=0.7, label=channel)
+    for mains, style in zip(MAINS_FREQUENCIES_HZ, ("--", ":"), strict=True):
+        for k in range(1, int(SPECTRUM_MAX_HZ // mains) + 1):
+            ax2.axvline(mains * k, color="k", ls=style, lw=0.5, alpha=0.4)
+    ax2.set_xlabel("frequency (Hz); dashed: 50 Hz and harmonics, dotted: 60 Hz")
+    ax2.set_ylabel("amplitude (mV, pump off)")
+    ax2.grid(True, alpha=0.3, which="both")
+    if spectra:
+        ax2.legend(loc="upper right", fontsize=8)
+    ax3.axis("off")
+    rows = [
+        f"{c['status'].upper():4}  {c['name']:<32} {c['value'][:70]}"
+        + (f"  [{c['cause']}]" if c["cause"] else "")
+        for c in report.get("checks", [])
+    ]
+    rows += [f"----  {n['name']:<32} not run" for n in report.get("not_run", [])]
+    ax3.text(0, 1, "\n".join(rows), family="monospace", fontsize=7, va="top")
+    png_path = Path(png_path)
+    fig.savefig(png_path, dpi=100)
+    plt.close(fig)
+    return png_path
