@@ -59,7 +59,10 @@ def record(
     trips: list[tuple[float, str]] = []
     for i in range(blocks):
         try:
-            loop.step()
+            # a sensor without supply reads 0 V / 0 V: the loop's pressure is then NaN, its
+            # fault rules trip on it, and the checks say why; numpy need not warn as well
+            with np.errstate(divide="ignore", invalid="ignore"):
+                loop.step()
         except SafetyTrip as exc:
             if not tolerate_trips:
                 raise

@@ -26,6 +26,9 @@ PUMP_OFF_FRACTION = 0.2
 """After an interlock, the pressure must fall below this fraction of where it was within
 0.3 s: 5 time constants of a 60 ms line leave 0.7 %, of a 120 ms line 8 %."""
 PUMP_OFF_WITHIN_S = 0.3
+FIT_AFTER_STOP_S = 0.005
+"""The decay is fitted from 5 ms after the stop: the tube's delay (2 ms on the simulated
+rig) and the sensor's 1 ms response are past."""
 OVERPRESSURE_PEAK_MAX_FACTOR = 1.5
 """The peak may pass the lowered limit by the rise during one loop block plus the tube's
 delay (12 ms on a 60 ms line rising through half its span: +20 %); 50 % is the band."""
@@ -106,9 +109,9 @@ def fit_decay(t_s: np.ndarray, p_kpa: np.ndarray, start_s: float, stop_s: float)
 
 def line_decay(t_s: np.ndarray, p_kpa: np.ndarray, off_s: float, bands: LineBands) -> Verdict:
     """The pressure's time constant after the pump stops, against the config's band; the
-    leak-down rate at the stop (A / tau) is named with it."""
-    # 5 ms after the stop: the tube's delay (2 ms) and the sensor's 1 ms are past
-    start = off_s + 0.005
+    leak-down rate where the fit starts (A / tau, FIT_AFTER_STOP_S after the stop) is
+    named with it."""
+    start = off_s + FIT_AFTER_STOP_S
     stop = off_s + 5 * bands.time_constant_max_s
     expected = f"tau {bands.time_constant_min_s * 1e3:g}..{bands.time_constant_max_s * 1e3:g} ms"
     try:
@@ -117,8 +120,11 @@ def line_decay(t_s: np.ndarray, p_kpa: np.ndarray, off_s: float, bands: LineBand
         advice = f"the decay after the stop could not be fitted ({exc}); see the trace"
         return Verdict("line-decay", "fail", "no fit", expected, "", advice)
     rate = a / tau
-    figures = {"tau_s": tau, "decay_rate_at_stop_kpa_per_s": rate, "residual_kpa": c}
-    value = f"tau {tau * 1e3:.1f} ms, falling {rate:.1f} kPa/s from {a:.2f} kPa at the stop"
+    figures = {"tau_s": tau, "decay_rate_kpa_per_s": rate, "residual_kpa": c}
+    value = (
+        f"tau {tau * 1e3:.1f} ms, falling {rate:.1f} kPa/s from {a:.2f} kPa "
+        f"{FIT_AFTER_STOP_S * 1e3:g} ms after the stop"
+    )
     if tau < bands.time_constant_min_s:
         return Verdict("line-decay", "fail", value, expected, "leak", advice_for("leak"), figures)
     if tau > bands.time_constant_max_s:

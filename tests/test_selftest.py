@@ -1,0 +1,127 @@
+"""`rig selftest` on the simulated rig: healthy on every backend, and each wiring or
+plumbing fault built into the world is found, from the signals alone, by the check that
+should find it and by no other."""
+
+import json
+import sys
+
+import h5py
+import pytest
+
+from rig.cli import main
+from rig.config import load_config, shipped_config_text
+from rig.selftest.causes import CAUSES
+from rig.selftest.procedure import run_selftest
+from tests.conftest import run_rig
+
+SAMPLE_CLOCK_BUDGET_S = 30.0  # the issue's bound on the selftest's length
+
+EXPECTED_CHECK = {
+    "sensor-unpowered": "sensor-wiring",
+    "sensor-channels-swapped": "sensor-wiring",
+    "pump-disconnected": "pump-rise",
+    "leak": "line-decay",
+    "pickup-saturated": "pickup-rest",
+    "stage-monitor-open": "stage-x",
+    "mains-hum": "noise:",  # one verdict per analog line the hum is on
+}
+
+
+def test_healthy_simulated_rig_passes_every_check_from_the_command_line(tmp_path):
+    done = run_rig("selftest", "--out", str(tmp_path / "st.h5"), "--json")
+    assert done.returncode == 0, done.stderr
+    doc = json.loads(done.stdout)
+    assert doc["status"] == "pass" and doc["not_run"] == []
+    names = [c["name"] for c in doc["checks"]]
+    for wanted in ("sensor-wiring", "sensor-supply", "sensor-zero", "pickup-rest"):
+        assert wanted in names
+    for wanted in ("pump-rise", "line-decay", "overpressure-trip", "loop-watchdog"):
+        assert wanted in names
+    assert {f"noise:{c}" for c in ("pressure_sensor_output", "sensor_supply")} <= set(names)
+    assert {"stage-x", "stage-y", "stage-z"} <= set(names)
+    assert all(c["status"] == "pass" and c["cause"] == "" for c in doc["checks"]), doc
+    assert 0 < doc["duration_s"] < SAMPLE_CLOCK_BUDGET_S
+    by_name = {c["name"]: c for c in doc["checks"]}
+    # the simulated line's 60 ms time constant (docs/simulated-world.md), fitted to 2 %
+    assert by_name["line-decay"]["figures"]["tau_s"] == pytest.approx(0.060, rel=0.02)
+    # the simulated part's zero: 0.20 V nominal + 12 mV offset error, at 5 V
+    assert by_name["sensor-zero"]["figures"]["offset_v_at_5v"] == pytest.approx(0.212, abs=2e-3)
+    with h5py.File(tmp_path / "st.h5", "r") as f:
+        assert f.attrs["status"] == "complete" and f.attrs["protocol"] == "selftest"
+        assert f.attrs["pump_duty_at_close"] == 0.0
+        assert json.loads(f.attrs["selftest_json"])["status"] == "pass"
+        table = f["entry/selftest"]
+        assert [n.decode() for n in table["name"][()]] == names
+        # every sample of every channel is in the file: the traces behind the verdicts
+        rate = f["entry/daq"].attrs["sample_rate_hz"]
+        samples = f["entry/daq/pressure_sensor_output"].shape[0]
+        assert samples / rate == pytest.approx(doc["duration_s"], abs=0.011)
+        assert "stage_x_signal" in f["entry/daq"]
+    assert (tmp_path / "st.png").stat().st_size > 10_000
+    assert "sample clock" in done.stderr or doc["duration_s"]
+
+
+@pytest.mark.parametrize("backend", ["pwm-board-sim", "nidaqmx-sim"])
+def test_healthy_rig_passes_through_the_real_drivers(tmp_path, backend):
+    if backend == "pwm-board-sim" and sys.platform == "win32":
+        pytest.skip("the simulated board needs a POSIX pty")
+    outcome, report = run_selftest(load_config(), tmp_path / "st.h5", backend=backend)
+    assert outcome.status == "complete", outcome.error
+    failed = [(v.name, v.value) for v in report.verdicts if v.status != "pass"]
+    assert report.status == "pass", failed
+    assert "loop-watchdog" in [v.name for v in report.verdicts]
+    assert outcome.simulated_time_s < SAMPLE_CLOCK_BUDGET_S
+
+
+@pytest.fixture(scope="module")
+def short_watchdog_config(tmp_path_factory):
+    """The shipped rig with the hardware template's 0.5 s watchdog: each run waits out
+    one stall of wall time, and the default 2 s makes seven runs slow."""
+    path = tmp_path_factory.mktemp("config") / "rig.toml"
+    text = shipped_config_text().replace('watchdog_timeout = "2s"', 'watchdog_timeout = "0.5s"')
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("cause", sorted(CAUSES))
+def test_each_injected_fault_is_found_by_its_check_alone(
+    tmp_path, capsys, short_watchdog_config, cause
+):
+    code = main(
+        ["selftest", "--config", str(short_watchdog_config), "--inject", cause, "--json"]
+        + ["--out", str(tmp_path / "st.h5")]
+    )
+    doc = json.loads(capsys.readouterr().out)
+    assert code == 1 and doc["status"] == "fail" and doc["run_status"] == "complete"
+    failing = [c for c in doc["checks"] if c["status"] != "pass"]
+    assert failing, doc
+    assert all(c["name"].startswith(EXPECTED_CHECK[cause]) for c in failing), failing
+    assert all(c["cause"] == cause for c in failing), failing
+    # no check anywhere names another cause
+    assert {c["cause"] for c in doc["checks"]} <= {"", cause}
+    assert all(c["advice"] for c in failing)
+    assert doc["duration_s"] < SAMPLE_CLOCK_BUDGET_S
+
+
+def test_sensor_fault_stops_before_the_pump_is_driven(tmp_path, capsys):
+    main(["selftest", "--inject", "sensor-unpowered", "--json", "--out", str(tmp_path / "a.h5")])
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["stopped_after"] == "sensor-wiring"
+    assert "pump-rise" in [n["name"] for n in doc["not_run"]]
+    with h5py.File(tmp_path / "a.h5", "r") as f:
+        assert (f["entry/control/duty_fraction"][()] == 0).all()  # never switched on
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--only", "bogus"], "--only"),
+        (["--inject", "gremlins"], "--inject"),
+        (["--inject", "leak", "--backend", "nidaqmx"], "simulated rig"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, message):
+    code = main(["selftest", "--out", str(tmp_path / "x.h5"), *args])
+    err = capsys.readouterr().err
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "x.h5").exists()
