@@ -24,16 +24,25 @@ def _raw_v(f: h5py.File, channel: str, start: int, stop: int) -> np.ndarray:
 def plot_selftest(run_path: Path, png_path: Path) -> Path:
     plt = _pyplot()
     with h5py.File(run_path, "r", libver="latest", swmr=True) as f:
+        rate = float(f["entry/daq"].attrs["sample_rate_hz"])
+        # the pressure from every raw sample (the control log misses the blocks whose
+        # safety check tripped, which are the interesting ones here), in 1 ms bins
+        n = f["entry/daq/pressure_sensor_output"].shape[0]
+        ratio = _raw_v(f, "pressure_sensor_output", 0, n) / _raw_v(f, "sensor_supply", 0, n)
+        zero = float(f.attrs.get("pressure_zero_fraction", 0.04))
+        sensitivity = float(f.attrs.get("selftest_sensitivity_per_kpa", 0.018))
+        per_bin = max(1, int(rate * 1e-3))
+        bins = n // per_bin
+        with np.errstate(divide="ignore", invalid="ignore"):
+            p = (ratio[: bins * per_bin].reshape(bins, per_bin).mean(axis=1) - zero) / sensitivity
+        t = (np.arange(bins) + 0.5) * per_bin / rate
         control = f["entry/control"]
-        t = control["time_s"][()]
-        p = control["pressure_kpa"][()]
-        duty = control["duty_fraction"][()]
+        t_control, duty = control["time_s"][()], control["duty_fraction"][()]
         table = f["entry/selftest"]
         names = [n.decode() for n in table["name"][()]]
         statuses = [s.decode() for s in table["status"][()]]
         starts, ends = table["start_time_s"][()], table["end_time_s"][()]
         report = json.loads(f.attrs.get("selftest_json", "{}") or "{}")
-        rate = float(f["entry/daq"].attrs["sample_rate_hz"])
         title = (
             f"selftest {f.attrs['run_uid'][:8]}: {report.get('status', '?')} "
             f"(run {f.attrs['status']}, {f.attrs.get('simulated_time_s', 0.0):.2f} s of "
@@ -48,22 +57,26 @@ def plot_selftest(run_path: Path, png_path: Path) -> Path:
     fig, (ax1, ax2, ax3) = plt.subplots(
         3, 1, figsize=(10, 12), constrained_layout=True, height_ratios=(3, 3, 2.4)
     )
-    ax1.plot(t, p, lw=0.8, label="line pressure (block mean)")
-    seen = set()
+    ax1.plot(t, p, lw=0.8, label="line pressure (1 ms means of the raw samples)")
+    spans: dict[tuple[float, float], tuple[list[str], str]] = {}
     for name, status, a, b in zip(names, statuses, starts, ends, strict=True):
-        if name.startswith("noise:") or (a, b) in seen:
+        if name.startswith("noise:"):
             continue
-        seen.add((a, b))
-        ax1.axvspan(a, b, color=COLOURS[status], alpha=0.15)
+        labels, worst = spans.get((a, b), ([], "pass"))
+        order = ("pass", "warn", "fail")
+        spans[(a, b)] = (labels + [name], max(worst, status, key=order.index))
+    for (a, b), (labels, worst) in spans.items():  # checks on one record share its span
+        ax1.axvspan(a, b, color=COLOURS[worst], alpha=0.15)
         ax1.text(
-            a, 1.0, name, rotation=90, va="top", fontsize=7, transform=ax1.get_xaxis_transform()
-        )
+            a, 1.0, " + ".join(labels), rotation=90, va="top", fontsize=7,
+            transform=ax1.get_xaxis_transform(),
+        )  # fmt: skip
     ax1.set_xlabel("sample-clock time (s)")
     ax1.set_ylabel("pressure (kPa)")
     ax1.set_title(title)
     ax1.grid(True, alpha=0.3)
     twin = ax1.twinx()
-    twin.plot(t, duty, lw=0.6, color="grey", alpha=0.7)
+    twin.step(t_control, duty, where="pre", lw=0.6, color="grey", alpha=0.7)
     twin.set_ylabel("PWM duty (fraction, grey)")
     twin.set_ylim(0, 1.05)
     for channel, (freq, amp) in spectra.items():
@@ -79,12 +92,12 @@ def plot_selftest(run_path: Path, png_path: Path) -> Path:
         ax2.legend(loc="upper right", fontsize=8)
     ax3.axis("off")
     rows = [
-        f"{c['status'].upper():4}  {c['name']:<32} {c['value'][:70]}"
+        f"{c['status'].upper():4}  {c['name']:<30} {c['value'][:100]}"
         + (f"  [{c['cause']}]" if c["cause"] else "")
         for c in report.get("checks", [])
     ]
     rows += [f"----  {n['name']:<32} not run" for n in report.get("not_run", [])]
-    ax3.text(0, 1, "\n".join(rows), family="monospace", fontsize=7, va="top")
+    ax3.text(0, 1, "\n".join(rows), family="monospace", fontsize=6.5, va="top")
     png_path = Path(png_path)
     fig.savefig(png_path, dpi=100)
     plt.close(fig)

@@ -439,6 +439,9 @@ def run_selftest(
         _Sequence(context, selected, report).run()
         context.final_attrs["selftest_json"] = json_attr(report.as_dict(context.loop.time_s))
         context.final_attrs["selftest_status"] = report.status
+        context.final_attrs["selftest_sensitivity_per_kpa"] = (
+            context.loop.sensor.sensitivity_per_kpa
+        )
         return report
 
     outcome = run_procedure(
