@@ -31,7 +31,9 @@ def test_healthy_simulated_rig_passes_every_check_from_the_command_line(tmp_path
     done = run_rig("selftest", "--out", str(tmp_path / "st.h5"), "--json")
     assert done.returncode == 0, done.stderr
     doc = json.loads(done.stdout)
-    assert doc["status"] == "pass" and doc["not_run"] == []
+    assert doc["status"] == "pass"
+    # the in-process counter PWM has no timer of its own: the only check not run
+    assert [n["name"] for n in doc["not_run"]] == ["device-watchdog"]
     names = [c["name"] for c in doc["checks"]]
     for wanted in ("sensor-wiring", "sensor-supply", "sensor-zero", "pickup-rest"):
         assert wanted in names
@@ -58,7 +60,7 @@ def test_healthy_simulated_rig_passes_every_check_from_the_command_line(tmp_path
         assert samples / rate == pytest.approx(doc["duration_s"], abs=0.011)
         assert "stage_x_signal" in f["entry/daq"]
     assert (tmp_path / "st.png").stat().st_size > 10_000
-    assert "sample clock" in done.stderr or doc["duration_s"]
+    assert "sample_rate_hz" in doc and doc["sample_rate_hz"] == 100_000.0
 
 
 @pytest.mark.parametrize("backend", ["pwm-board-sim", "nidaqmx-sim"])
@@ -69,7 +71,9 @@ def test_healthy_rig_passes_through_the_real_drivers(tmp_path, backend):
     assert outcome.status == "complete", outcome.error
     failed = [(v.name, v.value) for v in report.verdicts if v.status != "pass"]
     assert report.status == "pass", failed
-    assert "loop-watchdog" in [v.name for v in report.verdicts]
+    # both have a watchdog of their own (the board's; the simulated USB-6361's timer)
+    assert {"device-watchdog", "loop-watchdog"} <= {v.name for v in report.verdicts}
+    assert report.not_run == []
     assert outcome.simulated_time_s < SAMPLE_CLOCK_BUDGET_S
 
 

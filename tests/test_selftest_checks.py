@@ -148,3 +148,18 @@ def test_only_adds_what_a_check_needs():
         "line-decay",
     )
     assert selected_checks(["noise"])[-1] == "noise"
+
+
+def test_device_watchdog_must_stop_the_pump_after_its_timeout_not_before():
+    # pump held at 2 kPa; the host goes silent at 0.5 s; a 1 s device timer
+    t = np.arange(int(3.0 * RATE_HZ)) / RATE_HZ
+    trip_s = 0.5 + 1.0
+    p = np.where(t < trip_s, 2.0, 2.0 * np.exp(-np.clip(t - trip_s, 0, None) / 0.06))
+    v = pneumatic_checks.device_watchdog(t, p, 0.5, 1.0, "PWM board")
+    # half-way down one half-life (60 ms ln 2 = 42 ms) after the trip, to the 1 ms bin
+    assert v.status == "pass"
+    assert v.figures["fell_after_s"] == pytest.approx(1.0 + 0.06 * np.log(2), abs=0.0015)
+    never = pneumatic_checks.device_watchdog(t, np.full_like(t, 2.0), 0.5, 1.0, "PWM board")
+    assert never.status == "fail" and never.cause == ""
+    early = pneumatic_checks.device_watchdog(t, np.where(t < 0.7, 2.0, 0.0), 0.5, 1.0, "x")
+    assert early.status == "fail"  # 0.2 s: something else switched it off, not the timer

@@ -7,6 +7,7 @@ loop's fault rules on every block, and the selftest still has to say why).
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,21 +44,29 @@ def record(
     *,
     tolerate_trips: bool = False,
     stop_at_trip: bool = False,
+    real_time: bool = False,
 ) -> Record:
     """Step the loop for `duration_s` (whole blocks) and keep every sample.
 
     With `tolerate_trips`, a SafetyTrip raised by a block's checks is noted and recording
     goes on (the block was read and stored before the check ran); with `stop_at_trip` the
     record ends with that block. Either way the caller is responsible for the pump, which
-    the loop did not get to write for that block.
+    the loop did not get to write for that block. With `real_time`, blocks are read no
+    faster than the sample clock runs (for a device whose timer counts wall time; on
+    hardware the reads already wait for the hardware, and this waits for nothing).
     """
     blocks = max(1, round(duration_s / loop.dt_s))
     n = loop.block_samples
     names = loop.channel_names
     data = np.empty((len(names), blocks * n))
     t0 = loop.time_s
+    wall_start = time.monotonic()
     trips: list[tuple[float, str]] = []
     for i in range(blocks):
+        if real_time:
+            ahead_s = i * loop.dt_s - (time.monotonic() - wall_start)
+            if ahead_s > 0:
+                time.sleep(ahead_s)
         try:
             # a sensor without supply reads 0 V / 0 V: the loop's pressure is then NaN, its
             # fault rules trip on it, and the checks say why; numpy need not warn as well
@@ -89,3 +98,32 @@ class ConstantDrive:
 
     def update(self, setpoint_kpa: float, measured_kpa: float, dt_s: float) -> float:
         return self.drive_fraction
+
+
+class SilencedPwm:
+    """The PWM output as a hung host leaves it: the duty last written stays at the device
+    and later writes never arrive, so the device's own watchdog is no longer fed. Switching
+    off still goes through: the interlocks must keep working during the test."""
+
+    def __init__(self, pwm) -> None:
+        self._pwm = pwm
+
+    @property
+    def frequency_hz(self) -> float:
+        return self._pwm.frequency_hz
+
+    @property
+    def duty_fraction(self) -> float:
+        return self._pwm.duty_fraction
+
+    def start(self) -> None:
+        self._pwm.start()
+
+    def set_duty(self, duty_fraction: float) -> None:
+        pass  # lost on the way, as from a stalled host
+
+    def safe_off(self) -> None:
+        self._pwm.safe_off()
+
+    def close(self) -> None:
+        self._pwm.close()

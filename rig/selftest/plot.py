@@ -28,7 +28,8 @@ def plot_selftest(run_path: Path, png_path: Path) -> Path:
         # the pressure from every raw sample (the control log misses the blocks whose
         # safety check tripped, which are the interesting ones here), in 1 ms bins
         n = f["entry/daq/pressure_sensor_output"].shape[0]
-        ratio = _raw_v(f, "pressure_sensor_output", 0, n) / _raw_v(f, "sensor_supply", 0, n)
+        with np.errstate(divide="ignore", invalid="ignore"):  # an unpowered sensor: 0 / 0
+            ratio = _raw_v(f, "pressure_sensor_output", 0, n) / _raw_v(f, "sensor_supply", 0, n)
         zero = float(f.attrs.get("pressure_zero_fraction", 0.04))
         sensitivity = float(f.attrs.get("selftest_sensitivity_per_kpa", 0.018))
         per_bin = max(1, int(rate * 1e-3))

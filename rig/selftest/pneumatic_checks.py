@@ -214,3 +214,42 @@ def loop_watchdog(
         )
         return Verdict("loop-watchdog", "fail", value, expected, "", advice, figures)
     return Verdict("loop-watchdog", "pass", value, expected, figures=figures)
+
+
+def device_watchdog(
+    t_s: np.ndarray, p_kpa: np.ndarray, silent_at_s: float, timeout_s: float, device: str
+) -> Verdict:
+    """The PWM device's own watchdog: from `silent_at_s` the host's writes stopped reaching
+    it while the loop kept reading (and its own watchdog fed). The device must switch the
+    pump off by itself after its timeout: the trace falls to half its level no sooner than
+    the timeout and no later than the late bound (plus the line's half-life)."""
+    before = _window_mean(t_s, p_kpa, silent_at_s - 0.05, silent_at_s)
+    t, p = binned(t_s, p_kpa)
+    late_s = OVERPRESSURE_PEAK_MAX_FACTOR * timeout_s + 0.5
+    fallen = (t > silent_at_s) & (p < 0.5 * before)
+    fell_after_s = float(t[fallen][0] - silent_at_s) if fallen.any() else float("nan")
+    expected = (
+        f"pressure falls to half of {before:.2f} kPa between {timeout_s:g} s and "
+        f"{late_s:g} s after the host's writes stop"
+    )
+    figures = {
+        "pressure_before_kpa": before,
+        "fell_after_s": fell_after_s,
+        "timeout_s": timeout_s,
+    }
+    value = (
+        f"{device}: fell to half after {fell_after_s:.2f} s"
+        if fallen.any()
+        else f"{device}: still {float(p[-1]):.2f} kPa at the end"
+    )
+    if before < DISCONNECTED_BELOW_KPA:
+        advice = "the pump was not running before the writes stopped: see pump-rise"
+        return Verdict("device-watchdog", "fail", value, expected, "", advice, figures)
+    if not timeout_s <= fell_after_s <= late_s:
+        advice = (
+            f"the {device}'s own watchdog did not stop the pump in time: check that it is "
+            "armed (rig devices) and, for a counter output, that the DAQ supports expiration "
+            "states; until then only the software watchdog protects"
+        )
+        return Verdict("device-watchdog", "fail", value, expected, "", advice, figures)
+    return Verdict("device-watchdog", "pass", value, expected, figures=figures)

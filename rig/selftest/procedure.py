@@ -32,7 +32,7 @@ from rig.run_session import PRESSURE_TRACE, RunContext, RunOutcome, RunSpec, run
 from rig.runfile import Column, json_attr
 from rig.safety import SafetyMonitor
 from rig.selftest import checks, pneumatic_checks, stage_checks
-from rig.selftest.acquire import ConstantDrive, Record, record
+from rig.selftest.acquire import ConstantDrive, Record, SilencedPwm, record
 from rig.selftest.verdict import Verdict, overall_status
 
 NAME = "selftest"
@@ -46,13 +46,14 @@ CHECK_NAMES = (
     "pump-rise",
     "line-decay",
     "overpressure-trip",
+    "device-watchdog",
     "loop-watchdog",
 )
 """What `--only` names. `noise` is one check per channel, `stage` one per axis."""
 ALWAYS = ("sensor-wiring", "sensor-supply", "sensor-zero")
 """Every selection runs these: every other check reads pressure or relies on the loop's
 interlocks, which need a working sensor."""
-NEEDS_PUMP_RISE = ("line-decay", "overpressure-trip", "loop-watchdog")
+NEEDS_PUMP_RISE = ("line-decay", "overpressure-trip", "device-watchdog", "loop-watchdog")
 """These use the pulse of pump-rise (its plateau sets the lowered limit and the duties)."""
 
 WARM_UP_S = 0.02  # MPXV5050GP warm-up (datasheet): not analysed
@@ -226,6 +227,8 @@ class _Sequence:
             return
         if "overpressure-trip" in self.selected and not self._overpressure_check():
             return
+        if "device-watchdog" in self.selected:
+            self._device_watchdog_check()
         if "loop-watchdog" in self.selected:
             self._watchdog_check()
 
@@ -346,6 +349,39 @@ class _Sequence:
             return False
         return True
 
+    def _device_watchdog_check(self) -> None:
+        loop = self.loop
+        compressor = loop.compressor
+        found = device_watchdog_of(compressor.pwm)
+        if found is None:
+            self.report.not_run.append(
+                {"name": "device-watchdog", "reason": "this PWM output has no watchdog of its own"}
+            )
+            return
+        device, timeout_s, clear = found
+        late_s = pneumatic_checks.OVERPRESSURE_PEAK_MAX_FACTOR * timeout_s + 0.5
+        pwm = compressor.pwm
+        with self._pump(WATCHDOG_DRIVE_FRACTION * self.test_drive, len(self.report.verdicts)):
+            before = record(loop, 5 * self.bands.time_constant_max_s)
+            silent_at_s = loop.time_s
+            compressor.pwm = SilencedPwm(pwm)
+            try:
+                # the loop goes on reading, checking and feeding its own watchdog; only the
+                # device hears nothing. Real time: the board's timer counts wall time
+                during = record(loop, late_s + AFTER_TRIP_S, real_time=True)
+            finally:
+                compressor.pwm = pwm
+        # the device tripped (or the pump was switched off on leaving `_pump`): clear its
+        # latched state so the rest of the run can command it again
+        clear()
+        joined = _joined(before, during)
+        self.add(
+            pneumatic_checks.device_watchdog(
+                joined.t_s, self.pressure_kpa(joined), silent_at_s, timeout_s, device
+            ),
+            joined,
+        )
+
     def _watchdog_check(self) -> None:
         loop = self.loop
         watchdog = loop.watchdog
@@ -377,6 +413,21 @@ class _Sequence:
             ),
             joined,
         )
+
+
+def device_watchdog_of(pwm) -> tuple[str, float, Callable[[], None]] | None:
+    """(what, timeout s, how to clear a trip) of a PWM output's own armed watchdog."""
+    if hasattr(pwm, "watchdog_ms"):  # the serial PWM board: STOP clears a trip
+        return "PWM board", pwm.watchdog_ms / 1e3, pwm.safe_off
+    watchdog = getattr(pwm, "watchdog", None)
+    if watchdog is not None and getattr(watchdog, "armed", False):  # the DAQ's timer
+
+        def clear() -> None:
+            watchdog.clear_expiration()
+            pwm.safe_off()
+
+        return "DAQ watchdog timer", watchdog.timeout_s, clear
+    return None
 
 
 def stage_full_scale_v(config: RigConfig, channel: str) -> float:
