@@ -70,6 +70,10 @@ test never takes the line above what pump-rise already did."""
 WATCHDOG_DRIVE_FRACTION = 0.5
 """Of the test drive: a low duty for the watchdog test."""
 AFTER_TRIP_S = pneumatic_checks.PUMP_OFF_WITHIN_S + 0.1
+ACQUISITION_BUFFER_S = 4.0
+"""The NI-DAQmx input buffer the rig's driver sizes (drivers/nidaq/analog_input.py): the
+loop-watchdog stall, in which nothing reads, must end well before it fills."""
+STALL_MARGIN_S = 0.1
 SELFTEST_RATE_STEPS = (1, 2, 4, 5, 10, 20)
 """The selftest samples at the config's rate divided by the first of these that keeps
 every channel (the stage monitors too) inside the USB-6361's aggregate rate."""
@@ -390,13 +394,20 @@ class _Sequence:
             return
         timeout_s = watchdog.timeout_s
         late_s = pneumatic_checks.OVERPRESSURE_PEAK_MAX_FACTOR * timeout_s + 0.5
+        if late_s + STALL_MARGIN_S > ACQUISITION_BUFFER_S:
+            reason = (
+                f"[safety] watchdog_timeout {timeout_s:g} s: a stall that long would overflow "
+                f"the DAQ's {ACQUISITION_BUFFER_S:g} s buffer"
+            )
+            self.report.not_run.append({"name": "loop-watchdog", "reason": reason})
+            return
         with self._pump(WATCHDOG_DRIVE_FRACTION * self.test_drive, len(self.report.verdicts)):
             before = record(loop, 5 * self.bands.time_constant_max_s)
             stall_at_s = loop.time_s
             # the stall itself: the loop stops reading, as a hung host would. The watchdog
             # is a wall-clock mechanism, so this is the one place a wall-time wait belongs
             started = time.monotonic()
-            while not watchdog.expired and time.monotonic() - started < late_s + 0.5:
+            while not watchdog.expired and time.monotonic() - started < late_s + STALL_MARGIN_S:
                 time.sleep(0.02)
             stall_wall_s = time.monotonic() - started
             # once expired, every block's check trips on it; the blocks are still read
