@@ -129,3 +129,24 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, message):
     err = capsys.readouterr().err
     assert code == 2 and message in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "x.h5").exists()
+
+
+def test_a_fault_named_in_the_config_is_built_into_the_world_for_any_command(tmp_path):
+    from rig.errors import UsageError
+    from tests.conftest import sim_config
+
+    config = sim_config(
+        **{
+            "wiring_faults = []": 'wiring_faults = ["leak"]',
+            'watchdog_timeout = "2s"': 'watchdog_timeout = "0.5s"',
+        }
+    )
+    assert config.sim_wiring_faults == ("leak",)
+    outcome, report = run_selftest(config, tmp_path / "st.h5", only=["line-decay"])
+    assert outcome.status == "complete", outcome.error
+    assert [(v.name, v.cause) for v in report.verdicts if v.failed] == [("line-decay", "leak")]
+    # the simulated leak is as large as the duct: the time constant halves, 60 -> 30 ms
+    decay = next(v for v in report.verdicts if v.name == "line-decay")
+    assert decay.figures["tau_s"] == pytest.approx(0.030, rel=0.02)
+    with pytest.raises(UsageError, match="gremlin"):
+        sim_config(**{"wiring_faults = []": 'wiring_faults = ["gremlin"]'})

@@ -494,7 +494,6 @@ def run_selftest(
         },
         channels=channels,
         with_stage=bool(stage_channels),
-        world_overrides={"sample": "glass"} if stage_channels else {},
     )
 
     def body(context: RunContext) -> SelftestReport:
