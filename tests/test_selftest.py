@@ -150,3 +150,17 @@ def test_a_fault_named_in_the_config_is_built_into_the_world_for_any_command(tmp
     assert decay.figures["tau_s"] == pytest.approx(0.030, rel=0.02)
     with pytest.raises(UsageError, match="gremlin"):
         sim_config(**{"wiring_faults = []": 'wiring_faults = ["gremlin"]'})
+
+
+def test_the_usb6361_timer_may_expire_a_quarter_timeout_early(tmp_path, short_watchdog_config):
+    # the driver kicks the device timer every quarter timeout of loop iterations, so from
+    # the last kick before the writes stop it expires 0.375..0.5 s later for 0.5 s
+    config = load_config(short_watchdog_config)
+    outcome, report = run_selftest(
+        config, tmp_path / "st.h5", only=["device-watchdog"], backend="nidaqmx-sim"
+    )
+    assert outcome.status == "complete", outcome.error
+    verdict = next(v for v in report.verdicts if v.name == "device-watchdog")
+    assert verdict.status == "pass", verdict.value
+    # fell to half: expiry plus the line's half-life (60 ms ln 2 = 42 ms)
+    assert 0.375 <= verdict.figures["fell_after_s"] <= 0.5 + 0.042 + 0.011

@@ -163,3 +163,19 @@ def test_device_watchdog_must_stop_the_pump_after_its_timeout_not_before():
     assert never.status == "fail" and never.cause == ""
     early = pneumatic_checks.device_watchdog(t, np.where(t < 0.7, 2.0, 0.0), 0.5, 1.0, "x")
     assert early.status == "fail"  # 0.2 s: something else switched it off, not the timer
+
+
+def test_overpressure_trip_must_follow_a_real_crossing_and_end_in_a_falling_line():
+    t = np.arange(int(1.0 * RATE_HZ)) / RATE_HZ
+    trip_s = 0.3
+    rising = 4.0 * (1 - np.exp(-t / 0.06))
+    p = np.where(t < trip_s, rising, rising[int(trip_s * RATE_HZ)] * np.exp(-(t - trip_s) / 0.06))
+    limit = float(rising[int(trip_s * RATE_HZ)]) - 0.1  # crossed just before the trip
+    assert pneumatic_checks.overpressure_trip(t, p, limit, trip_s).status == "pass"
+    # a trip with the trace below the limit was some other rule: not a pass
+    low = pneumatic_checks.overpressure_trip(t, p * 0.5, limit, trip_s, "sensor fault")
+    assert low.status == "fail" and "sensor fault" in low.advice
+    # no trip at all, the line above the limit: the interlock failed
+    assert pneumatic_checks.overpressure_trip(t, rising, limit, None).status == "fail"
+    # tripped but the pump kept running (the line stays up)
+    assert pneumatic_checks.overpressure_trip(t, rising, 1.0, 0.1).status == "fail"

@@ -29,6 +29,10 @@ PUMP_OFF_WITHIN_S = 0.3
 FIT_AFTER_STOP_S = 0.005
 """The decay is fitted from 5 ms after the stop: the tube's delay (2 ms on the simulated
 rig) and the sensor's 1 ms response are past."""
+DEVICE_FEED_INTERVAL_FRACTION = 0.25
+"""The rig feeds a device watchdog at least every quarter of its timeout (rig/assembly.py:
+the USB-6361's timer every quarter timeout of loop iterations, the PWM board on every
+write), so once the writes stop it may expire from 3/4 of its timeout on."""
 OVERPRESSURE_PEAK_MAX_FACTOR = 1.5
 """The peak may pass the lowered limit by the rise during one loop block plus the tube's
 delay (12 ms on a 60 ms line rising through half its span: +20 %); 50 % is the band."""
@@ -142,7 +146,11 @@ def _pump_went_off(t_s, p_kpa, at_s: float, reference_kpa: float) -> tuple[float
 
 
 def overpressure_trip(
-    t_s: np.ndarray, p_kpa: np.ndarray, limit_kpa: float, tripped_at_s: float | None
+    t_s: np.ndarray,
+    p_kpa: np.ndarray,
+    limit_kpa: float,
+    tripped_at_s: float | None,
+    trip_message: str = "",
 ) -> Verdict:
     """The overpressure interlock, on a lowered limit: it must trip near the limit, and the
     pressure must then fall (the pump went off)."""
@@ -167,6 +175,12 @@ def overpressure_trip(
         f"tripped at t = {tripped_at_s:.3f} s, peak {peak:.2f} kPa, "
         f"{after:.2f} kPa {PUMP_OFF_WITHIN_S:g} s later"
     )
+    if peak < limit_kpa:
+        advice = (
+            "the loop tripped, but the trace never reached the lowered limit: the trip was "
+            f"another safety rule, not overpressure ({trip_message or 'no message'})"
+        )
+        return Verdict("overpressure-trip", "fail", value, expected, "", advice, figures)
     if peak > OVERPRESSURE_PEAK_MAX_FACTOR * limit_kpa or not off:
         advice = (
             "the trip came late or the pump kept running after it: check that the PWM "
@@ -225,12 +239,13 @@ def device_watchdog(
     the timeout and no later than the late bound (plus the line's half-life)."""
     before = _window_mean(t_s, p_kpa, silent_at_s - 0.05, silent_at_s)
     t, p = binned(t_s, p_kpa)
+    early_s = (1.0 - DEVICE_FEED_INTERVAL_FRACTION) * timeout_s
     late_s = OVERPRESSURE_PEAK_MAX_FACTOR * timeout_s + 0.5
     fallen = (t > silent_at_s) & (p < 0.5 * before)
     fell_after_s = float(t[fallen][0] - silent_at_s) if fallen.any() else float("nan")
     expected = (
-        f"pressure falls to half of {before:.2f} kPa between {timeout_s:g} s and "
-        f"{late_s:g} s after the host's writes stop"
+        f"pressure falls to half of {before:.2f} kPa between {early_s:g} s and "
+        f"{late_s:g} s after the host's writes stop ({timeout_s:g} s timeout)"
     )
     figures = {
         "pressure_before_kpa": before,
@@ -245,7 +260,7 @@ def device_watchdog(
     if before < DISCONNECTED_BELOW_KPA:
         advice = "the pump was not running before the writes stopped: see pump-rise"
         return Verdict("device-watchdog", "fail", value, expected, "", advice, figures)
-    if not timeout_s <= fell_after_s <= late_s:
+    if not early_s <= fell_after_s <= late_s:
         advice = (
             f"the {device}'s own watchdog did not stop the pump in time: check that it is "
             "armed (rig devices) and, for a counter output, that the DAQ supports expiration "

@@ -345,7 +345,11 @@ class _Sequence:
         parts.append(record(loop, AFTER_TRIP_S))
         joined = _joined(*parts)
         verdict = pneumatic_checks.overpressure_trip(
-            joined.t_s, self.pressure_kpa(joined), limit_kpa, tripped_at
+            joined.t_s,
+            self.pressure_kpa(joined),
+            limit_kpa,
+            tripped_at,
+            rec.trips[0][1] if rec.trips else "",
         )
         self.add(verdict, joined, stop_on_fail=True)
         if verdict.failed:
