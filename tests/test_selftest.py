@@ -164,3 +164,22 @@ def test_the_usb6361_timer_may_expire_a_quarter_timeout_early(tmp_path, short_wa
     assert verdict.status == "pass", verdict.value
     # fell to half: expiry plus the line's half-life (60 ms ln 2 = 42 ms)
     assert 0.375 <= verdict.figures["fell_after_s"] <= 0.5 + 0.042 + 0.011
+
+
+def test_a_run_that_fails_mid_pulse_keeps_its_verdicts_and_leaves_the_pump_off(tmp_path, capsys):
+    # the DAQ overflows 2.0 s in: inside pump-rise's pulse (1.62..2.22 s of sample clock)
+    path = tmp_path / "rig.toml"
+    path.write_text(
+        shipped_config_text().replace("[sim.faults]", '[sim.faults]\ndaq_overflow_at = "2s"')
+    )
+    code = main(["selftest", "--config", str(path), "--json", "--out", str(tmp_path / "st.h5")])
+    out = capsys.readouterr()
+    doc = json.loads(out.out)
+    assert code == 1 and doc["run_status"] == "failed" and "overflow" in doc["error"]
+    assert "run failed" in out.err and len(out.err.strip().splitlines()) >= 1
+    names = [c["name"] for c in doc["checks"]]
+    assert "stage-z" in names and "pump-rise" not in names  # what ran before is kept
+    with h5py.File(tmp_path / "st.h5", "r") as f:
+        assert f.attrs["status"] == "failed"
+        assert f.attrs["pump_duty_at_close"] == 0.0
+        assert [c["name"] for c in json.loads(f.attrs["selftest_json"])["checks"]] == names

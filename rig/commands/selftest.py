@@ -77,7 +77,7 @@ def run(args) -> int:
             }
         )
         print(json.dumps(doc, indent=2))
-    else:
+    elif report.verdicts:
         print(format_table(report))
         print(
             f"selftest: {report.status} ({len(report.verdicts)} checks, "
@@ -88,5 +88,6 @@ def run(args) -> int:
     if png:
         print(f"plot:     {png}", file=sys.stderr)
     if outcome.status != "complete":
-        raise RunFailed(f"{outcome.error} (status {outcome.status}; data in {outcome.path})")
+        kept = f"data in {outcome.path}" if outcome.path.exists() else "no run file written"
+        raise RunFailed(f"{outcome.error} (status {outcome.status}; {kept})")
     return 0 if report.status != "fail" else 1
