@@ -14,6 +14,7 @@ from rig.selftest.spectrum import MAINS_FREQUENCIES_HZ, amplitude_spectrum
 
 COLOURS = {"pass": "tab:green", "warn": "tab:orange", "fail": "tab:red"}
 SPECTRUM_MAX_HZ = 400.0
+SENSOR_CHECKS = ("sensor-wiring", "sensor-supply", "sensor-zero")
 
 
 def _raw_v(f: h5py.File, channel: str, start: int, stop: int) -> np.ndarray:
@@ -37,6 +38,11 @@ def plot_selftest(run_path: Path, png_path: Path) -> Path:
         with np.errstate(divide="ignore", invalid="ignore"):
             p = (ratio[: bins * per_bin].reshape(bins, per_bin).mean(axis=1) - zero) / sensitivity
         t = (np.arange(bins) + 0.5) * per_bin / rate
+        # without a valid pressure (an unpowered or miswired sensor) show the two channels
+        sensor_v = {
+            channel: _raw_v(f, channel, 0, bins * per_bin).reshape(bins, per_bin).mean(axis=1)
+            for channel in ("pressure_sensor_output", "sensor_supply")
+        }
         control = f["entry/control"]
         t_control, duty = control["time_s"][()], control["duty_fraction"][()]
         table = f["entry/selftest"]
@@ -58,7 +64,15 @@ def plot_selftest(run_path: Path, png_path: Path) -> Path:
     fig, (ax1, ax2, ax3) = plt.subplots(
         3, 1, figsize=(10, 12), constrained_layout=True, height_ratios=(3, 3, 2.4)
     )
-    ax1.plot(t, p, lw=0.8, label="line pressure (1 ms means of the raw samples)")
+    # a sensor check failed: its pressure is no pressure (0/0, or Vs/Vout swapped)
+    sensor_failed = report.get("stopped_after", "") in SENSOR_CHECKS
+    pressure_valid = bool(np.isfinite(p).any()) and not sensor_failed
+    if pressure_valid:
+        ax1.plot(t, p, lw=0.8, label="line pressure (1 ms means of the raw samples)")
+    else:
+        for channel, volts in sensor_v.items():
+            ax1.plot(t, volts, lw=0.8, label=f"{channel} (V)")
+        ax1.legend(loc="center right", fontsize=8)
     spans: dict[tuple[float, float], tuple[list[str], str]] = {}
     for name, status, a, b in zip(names, statuses, starts, ends, strict=True):
         if name.startswith("noise:"):
@@ -73,7 +87,7 @@ def plot_selftest(run_path: Path, png_path: Path) -> Path:
             transform=ax1.get_xaxis_transform(),
         )  # fmt: skip
     ax1.set_xlabel("sample-clock time (s)")
-    ax1.set_ylabel("pressure (kPa)")
+    ax1.set_ylabel("pressure (kPa)" if pressure_valid else "sensor channels (V): no valid pressure")
     ax1.set_title(title)
     ax1.grid(True, alpha=0.3)
     twin = ax1.twinx()
@@ -89,6 +103,8 @@ def plot_selftest(run_path: Path, png_path: Path) -> Path:
     ax2.set_xlabel("frequency (Hz); dashed: 50 Hz and harmonics, dotted: 60 Hz")
     ax2.set_ylabel("amplitude (mV, pump off)")
     ax2.grid(True, alpha=0.3, which="both")
+    if not spectra:
+        ax2.text(0.5, 0.5, "no noise check ran", ha="center", transform=ax2.transAxes)
     if spectra:
         ax2.legend(loc="upper right", fontsize=8)
     ax3.axis("off")

@@ -74,6 +74,8 @@ ACQUISITION_BUFFER_S = 4.0
 """The NI-DAQmx input buffer the rig's driver sizes (drivers/nidaq/analog_input.py): the
 loop-watchdog stall, in which nothing reads, must end well before it fills."""
 STALL_MARGIN_S = 0.1
+STAGE_MONITOR_FULL_SCALE_V = 10.0
+"""The Nano-Drive's sensor monitor outputs: 0..10 V over each axis's range."""
 SELFTEST_RATE_STEPS = (1, 2, 4, 5, 10, 20)
 """The selftest samples at the config's rate divided by the first of these that keeps
 every channel (the stage monitors too) inside the USB-6361's aggregate rate."""
@@ -94,7 +96,6 @@ class SelftestReport:
 
     verdicts: list[Verdict] = field(default_factory=list)
     not_run: list[dict[str, str]] = field(default_factory=list)
-    windows: list[tuple[float, float]] = field(default_factory=list)
     sample_rate_hz: float = 0.0
     stopped_after: str = ""
 
@@ -163,7 +164,6 @@ class _Sequence:
             s["pump_rise_time_max"],
         )
         self.test_drive = s["pump_test_drive"]
-        self.stopped = False
         self.plateau_kpa = float("nan")
 
     # -- bookkeeping ------------------------------------------------------------------
@@ -171,7 +171,6 @@ class _Sequence:
         start, end = (float(rec.t_s[0]), float(rec.t_s[-1])) if rec is not None else (0.0, 0.0)
         index = len(self.report.verdicts)
         self.report.verdicts.append(verdict)
-        self.report.windows.append((start, end))
         self.context.run_file.append_row(
             NAME,
             (index, verdict.name, verdict.status, verdict.cause, start, end),
@@ -179,7 +178,6 @@ class _Sequence:
         # kept up to date, so a run that fails later still closes with what was found
         self.context.final_attrs["selftest_json"] = json_attr(self.report.as_dict(self.loop.time_s))
         if verdict.failed and stop_on_fail:
-            self.stopped = True
             self.report.stopped_after = verdict.name
 
     def skip_rest(self, after: str) -> None:
@@ -290,7 +288,7 @@ class _Sequence:
                 np.array(controller),
                 np.array(monitor),
                 ranges[axis],
-                stage_full_scale_v(self.config, channel),
+                STAGE_MONITOR_FULL_SCALE_V,
                 retract_to_um=park_z if axis == "z" else None,
                 record_scale=stage_record.get(f"{axis}_scale"),
             )
@@ -443,12 +441,6 @@ def device_watchdog_of(pwm) -> tuple[str, float, Callable[[], None]] | None:
 
         return "DAQ watchdog timer", watchdog.timeout_s, clear
     return None
-
-
-def stage_full_scale_v(config: RigConfig, channel: str) -> float:
-    """The Nano-Drive's monitor full scale: 10 V over each axis's range."""
-    del config, channel  # the same for every axis of the Nano-Drive
-    return 10.0
 
 
 def _joined(*records: Record) -> Record:
