@@ -105,6 +105,31 @@ def test_each_injected_fault_is_found_by_its_check_alone(
     assert {c["cause"] for c in doc["checks"]} <= {"", cause}
     assert all(c["advice"] for c in failing)
     assert doc["duration_s"] < SAMPLE_CLOCK_BUDGET_S
+    # the figure behind the verdict is the physics built into the world
+    for (check, figure), (expected, tolerance) in WORLD_FIGURES.get(cause, {}).items():
+        measured = next(c for c in doc["checks"] if c["name"] == check)["figures"][figure]
+        assert measured == pytest.approx(expected, **tolerance), (check, figure)
+
+
+WORLD_FIGURES = {
+    # sim_backends/wiring_faults.py: 8 mV and 25 mV of 50 Hz, the 3rd harmonic at 1/3;
+    # a Hann peak bin reads an on-bin line exactly (1 s record, 1 Hz bins)
+    "mains-hum": {
+        ("noise:pressure_sensor_output", "mains_50hz_v"): (0.008, {"rel": 0.01}),
+        ("noise:deflection_signal", "mains_50hz_v"): (0.025, {"rel": 0.01}),
+        ("noise:deflection_signal", "mains_150hz_v"): (0.025 / 3, {"rel": 0.01}),
+    },
+    # a leak as large as the duct halves the 60 ms time constant
+    "leak": {("line-decay", "tau_s"): (0.030, {"rel": 0.02})},
+    # the lever 8 µm from focus, clipped at the +6 µm end of the linear zone: 9 V
+    "pickup-saturated": {("pickup-rest", "rest_v"): (9.0, {"abs": 0.01})},
+    # the open X monitor reads its input's noise: no slope at all
+    "stage-monitor-open": {("stage-x", "monitor_slope_v_per_um"): (0.0, {"abs": 0.001})},
+    "sensor-channels-swapped": {
+        ("sensor-wiring", "output_channel_v"): (5.0, {"abs": 0.01}),  # Vs on ai0
+        ("sensor-wiring", "supply_channel_v"): (0.212, {"abs": 0.002}),  # the zero on ai1
+    },
+}
 
 
 def test_sensor_fault_stops_before_the_pump_is_driven(tmp_path, capsys):
