@@ -208,3 +208,22 @@ def test_a_run_that_fails_mid_pulse_keeps_its_verdicts_and_leaves_the_pump_off(t
         assert f.attrs["status"] == "failed"
         assert f.attrs["pump_duty_at_close"] == 0.0
         assert [c["name"] for c in json.loads(f.attrs["selftest_json"])["checks"]] == names
+
+
+@pytest.mark.parametrize(
+    ("backend", "cause", "check"),
+    [
+        # the swap is at the DAQ terminals, read through the real nidaqmx client over gRPC
+        ("nidaqmx-sim", "sensor-channels-swapped", "sensor-wiring"),
+        # the drive cut behind the serial board, commanded through the real pyserial driver
+        ("pwm-board-sim", "pump-disconnected", "pump-rise"),
+    ],
+)
+def test_faults_are_found_through_the_real_drivers_too(tmp_path, backend, cause, check):
+    if backend == "pwm-board-sim" and sys.platform == "win32":
+        pytest.skip("the simulated board needs a POSIX pty")
+    outcome, report = run_selftest(
+        load_config(), tmp_path / "st.h5", only=["pump-rise"], inject=[cause], backend=backend
+    )
+    assert outcome.status == "complete", outcome.error
+    assert [(v.name, v.cause) for v in report.verdicts if v.failed] == [(check, cause)]
