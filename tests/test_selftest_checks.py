@@ -6,7 +6,7 @@ import pytest
 
 from rig.selftest import checks, pneumatic_checks, stage_checks
 from rig.selftest.causes import CAUSES
-from rig.selftest.procedure import selected_checks
+from rig.selftest.plan import selected_checks
 from rig.selftest.spectrum import amplitude_spectrum
 from sim_backends.wiring_faults import WIRING_FAULTS
 

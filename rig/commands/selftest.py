@@ -10,7 +10,7 @@ from rig.commands.sweep import add_common_run_options, run_options
 from rig.config import load_config
 from rig.errors import RunFailed
 from rig.selftest.causes import CAUSES
-from rig.selftest.procedure import CHECK_NAMES
+from rig.selftest.plan import CHECK_NAMES
 
 
 def register(subparsers) -> None:
