@@ -26,6 +26,7 @@ COMMAND_MODULES = (
     "rig.commands.calibrate",
     "rig.commands.model",
     "rig.commands.devices",
+    "rig.commands.selftest",
     "rig.commands.sim_daq",
 )
 

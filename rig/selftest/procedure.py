@@ -1,0 +1,110 @@
+"""`rig selftest` as a run: the one place that knows the run machinery.
+
+The RunSpec (tables, channels, stage), the sample rate and the call to run_procedure are
+here and nowhere else, so the selftest can move onto the run engine in one piece; the
+sequence (sequence.py) and the checks only see the run's context and recorded signals.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from pathlib import Path
+
+from drivers.usb6361_spec import AI_MAX_AGGREGATE_RATE_HZ
+from rig.config import CHANNEL_NAMES, RigConfig
+from rig.errors import UsageError
+from rig.run_session import PRESSURE_TRACE, RunContext, RunOutcome, RunSpec, run_procedure
+from rig.runfile import Column, json_attr
+from rig.selftest.plan import SelftestReport, selected_checks
+from rig.selftest.sequence import Sequence, stage_channels
+
+NAME = "selftest"
+SELFTEST_RATE_STEPS = (1, 2, 4, 5, 10, 20)
+"""The selftest samples at the config's rate divided by the first of these that keeps
+every channel (the stage monitors too) inside the USB-6361's aggregate rate."""
+
+RESULT_COLUMNS = (
+    Column("index", "", "check number, in the order run", "i4"),
+    Column("name", "", "check name", "S40"),
+    Column("status", "", "pass | warn | fail", "S8"),
+    Column("cause", "", "cause name (docs/selftest.md) or empty", "S32"),
+    Column("start_time_s", "s", "sample-clock time the check's record starts"),
+    Column("end_time_s", "s", "sample-clock time the check's record ends"),
+)
+
+
+def selftest_config(config: RigConfig, n_channels: int) -> RigConfig:
+    """The config at a sample rate that lets every channel be acquired at once."""
+    rate = config["daq"]["sample_rate"]
+    for divisor in SELFTEST_RATE_STEPS:
+        if rate / divisor * n_channels <= AI_MAX_AGGREGATE_RATE_HZ:
+            break
+    if divisor == 1:
+        return config
+    values = {section: dict(keys) for section, keys in config.values.items()}
+    values["daq"]["sample_rate"] = rate / divisor
+    return dataclasses.replace(config, values=values)
+
+
+def run_selftest(
+    config: RigConfig,
+    out: str | Path,
+    *,
+    only: list[str] | None = None,
+    inject: list[str] | None = None,
+    seed: int | None = None,
+    backend: str | None = None,
+    calibration_dir: Path | None = None,
+    accept_calibration: bool = False,
+    warn: Callable[[str], None] | None = None,
+) -> tuple[RunOutcome, SelftestReport]:
+    """The selftest as a run: one run file with every trace, a table of the checks."""
+    selected = selected_checks(only)
+    backend = backend or config["rig"]["backend"]
+    if inject:
+        if backend not in ("sim", "nidaqmx-sim", "pwm-board-sim"):
+            raise UsageError("--inject builds a fault into the simulated rig; use a sim backend")
+        faults = tuple(dict.fromkeys((*config.sim_wiring_faults, *inject)))
+        config = dataclasses.replace(config, sim_wiring_faults=faults)
+    monitors = stage_channels(config) if "stage" in selected else ()
+    channels = CHANNEL_NAMES + monitors
+    config = selftest_config(config, len(channels))
+    report = SelftestReport(sample_rate_hz=config["daq"]["sample_rate"])
+    spec = RunSpec(
+        NAME,
+        needed_calibration=("pressure-sensor",),
+        optional_calibration=("deflection", "stage"),
+        tables={NAME: RESULT_COLUMNS},
+        plots=(PRESSURE_TRACE,),
+        default_plot=PRESSURE_TRACE.group,
+        attrs={
+            "selftest_checks": json_attr(list(selected)),
+            "selftest_injected": json_attr(list(config.sim_wiring_faults)),
+            "selftest_sample_rate_hz": config["daq"]["sample_rate"],
+        },
+        channels=channels,
+        with_stage=bool(monitors),
+    )
+
+    def body(context: RunContext) -> SelftestReport:
+        Sequence(context, selected, report, NAME).run()
+        context.final_attrs["selftest_json"] = json_attr(report.as_dict(context.loop.time_s))
+        context.final_attrs["selftest_status"] = report.status
+        context.final_attrs["selftest_sensitivity_per_kpa"] = (
+            context.loop.sensor.sensitivity_per_kpa
+        )
+        return report
+
+    outcome = run_procedure(
+        config,
+        spec,
+        out,
+        body,
+        seed=seed,
+        backend=backend,
+        calibration_dir=calibration_dir,
+        accept_calibration=accept_calibration,
+        warn=warn,
+    )
+    return outcome, report
