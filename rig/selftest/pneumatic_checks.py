@@ -34,6 +34,10 @@ DEVICE_FEED_INTERVAL_FRACTION = 0.25
 the USB-6361's timer every quarter timeout of loop iterations, the PWM board on every
 write), so once the writes stop it may expire from 3/4 of its timeout on."""
 OVERPRESSURE_PEAK_MAX_FACTOR = 1.5
+RAW_TRIP_EARLY_FRACTION = 0.1
+"""The raw-signal overpressure backstop (rig/safety.py) judges Vout/Vs with the datasheet's
+nominal sensitivity, not the calibration: on a sensor a few per cent more sensitive than
+nominal it trips that much below the calibrated limit, which is what it is for."""
 """The peak may pass the lowered limit by the rise during one loop block plus the tube's
 delay (12 ms on a 60 ms line rising through half its span: +20 %); 50 % is the band."""
 
@@ -175,7 +179,9 @@ def overpressure_trip(
         f"tripped at t = {tripped_at_s:.3f} s, peak {peak:.2f} kPa, "
         f"{after:.2f} kPa {PUMP_OFF_WITHIN_S:g} s later"
     )
-    if peak < limit_kpa:
+    raw_backstop = trip_message.startswith("overpressure") and "raw sensor signal" in trip_message
+    early_ok = raw_backstop and peak >= (1 - RAW_TRIP_EARLY_FRACTION) * limit_kpa
+    if peak < limit_kpa and not early_ok:
         advice = (
             "the loop tripped, but the trace never reached the lowered limit: the trip was "
             f"another safety rule, not overpressure ({trip_message or 'no message'})"
