@@ -12,11 +12,13 @@ and well conditioned; the raw A^-1 C mixes entries from 1e5 to 1e19 and is avoid
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg
 
-from sim_backends.cantilever.parameters import CantileverParameters
+if TYPE_CHECKING:  # annotations only: parameters.py imports this module
+    from sim_backends.cantilever.parameters import CantileverParameters
 
 
 def mass_matrix(parameters: CantileverParameters) -> np.ndarray:

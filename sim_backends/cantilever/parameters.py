@@ -11,18 +11,25 @@ properties, so they cannot disagree with the fields they come from.
 Static solutions (contact equilibrium, free deflection under an air force) live in
 `statics.py` and are reachable from here as methods, so the simulated world asks the
 parameter object for both its dynamic and its quasi-static physics.
+
+Import order of the package (no cycle, not even through imports inside functions): air_force
+and assembly import nothing of the package at run time, statics imports those two, and this
+module imports all three. The lower modules name `CantileverParameters` in annotations only
+(under TYPE_CHECKING); tests/test_model_imports.py checks the graph.
 """
 
 from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal
+from typing import Literal
 
 import numpy as np
 
-if TYPE_CHECKING:  # statics imports this module; the methods import it lazily
-    from sim_backends.cantilever.statics import StaticState
+from sim_backends.cantilever import statics
+from sim_backends.cantilever.air_force import EQ4_COEFFICIENTS, EQ4_GAP_UNIT_M
+from sim_backends.cantilever.assembly import stiffness_matrix
+from sim_backends.cantilever.statics import StaticState
 
 CantileverName = Literal["stiff", "soft"]
 PresetName = Literal["paper", "tuned"]
@@ -88,10 +95,7 @@ TABLE_1: dict[str, Table1Row] = {
     ),
 }
 
-# Eq. 4 of the paper: the FEM fit of the air-stream deflection against the gap (in mm).
-# Only its shape is used (model-spec.md): F1 = p * A_air * P(g) / P(Delta0).
-EQ4_COEFFICIENTS: tuple[float, float, float, float] = (-0.0007, 0.0033, 0.0063, 0.0049)
-EQ4_GAP_UNIT_M = 1e-3  # eq. 4's argument is the gap in millimetres
+__all__ = ["EQ4_COEFFICIENTS", "EQ4_GAP_UNIT_M", "CantileverParameters", "StaticState"]
 
 # Usual contact-mode set-point deflection: F2 = Table 1 spring constant * 10 nm.
 SETPOINT_DEFLECTION_M = 10e-9
@@ -203,8 +207,6 @@ class CantileverParameters:
     @property
     def free_tip_stiffness_n_per_m(self) -> float:
         """K_tip = 1 / (C^-1)_33 of the free system: force at the tip per tip deflection."""
-        from sim_backends.cantilever.assembly import stiffness_matrix
-
         compliance = np.linalg.inv(stiffness_matrix(self, in_contact=False))
         return float(1.0 / compliance[2, 2])
 
@@ -217,9 +219,7 @@ class CantileverParameters:
         self, surface_height_m: float = 0.0, air_pressure_pa: float = 0.0
     ) -> StaticState:
         """Static equilibrium with the tip in contact at surface height delta."""
-        from sim_backends.cantilever.statics import static_contact_state
-
-        return static_contact_state(self, surface_height_m, air_pressure_pa)
+        return statics.static_contact_state(self, surface_height_m, air_pressure_pa)
 
     def static_free_state(
         self,
@@ -228,15 +228,13 @@ class CantileverParameters:
         include_clamping_force: bool = False,
     ) -> StaticState:
         """Static deflection of the free lever under a given air force F1 on node 1."""
-        from sim_backends.cantilever.statics import static_free_state
-
-        return static_free_state(self, air_force_n, include_clamping_force=include_clamping_force)
+        return statics.static_free_state(
+            self, air_force_n, include_clamping_force=include_clamping_force
+        )
 
     def static_state(self, surface_height_m: float, air_pressure_pa: float = 0.0) -> StaticState:
         """Static equilibrium with the contact rule: free if the tip clears the surface."""
-        from sim_backends.cantilever.statics import static_state
-
-        return static_state(self, surface_height_m, air_pressure_pa)
+        return statics.static_state(self, surface_height_m, air_pressure_pa)
 
 
 def all_presets() -> list[CantileverParameters]:

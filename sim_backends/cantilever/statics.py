@@ -11,12 +11,15 @@ fixed-point iteration on F1 converges by that factor per pass; it is run to 1e-2
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from sim_backends.cantilever.air_force import air_force_n
 from sim_backends.cantilever.assembly import stiffness_matrix
-from sim_backends.cantilever.parameters import CantileverParameters
+
+if TYPE_CHECKING:  # annotations only: parameters.py imports this module
+    from sim_backends.cantilever.parameters import CantileverParameters
 
 _MAX_ITERATIONS = 100
 _TOLERANCE_M = 1e-20
