@@ -50,6 +50,10 @@ if globals().get("_FORCE_PURE", False):  # set by exact.pure_kernel(): the inter
 else:
     from numba import njit
 
+    from sim_backends.cantilever import kernel_cache
+
+    kernel_cache.configure()  # before the decorators below: they read numba's cache folder
+
 
 EVENT_TIME_TOLERANCE = 1e-12  # relative to the step length
 MAX_EVENTS_PER_STEP = 64

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim_backends.cantilever import _kernel
+from sim_backends.cantilever import _kernel, kernel_cache
 from sim_backends.cantilever.air_force import air_force_kernel_coefficients
 from sim_backends.cantilever.assembly import modal_basis
 from sim_backends.cantilever.parameters import CantileverParameters
@@ -68,7 +68,16 @@ def pure_kernel() -> types.ModuleType:
 
 
 def _kernel_function(compiled: bool):
-    return _kernel.run_kernel if compiled else pure_kernel().run_kernel
+    if not compiled:
+        return pure_kernel().run_kernel
+    if not _kernel.run_kernel.signatures:  # the first call in this process compiles or loads
+        return _first_call
+    return _kernel.run_kernel
+
+
+def _first_call(*args):
+    with kernel_cache.CompilationTimer(_kernel.run_kernel):
+        return _kernel.run_kernel(*args)
 
 
 def _run(
