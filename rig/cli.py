@@ -24,6 +24,7 @@ COMMAND_MODULES = (
     "rig.commands.show",
     "rig.commands.calibrate",
     "rig.commands.model",
+    "rig.commands.envelope",
     "rig.commands.devices",
     "rig.commands.sim_daq",
 )

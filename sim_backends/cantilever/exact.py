@@ -134,18 +134,30 @@ def simulate_exact(
     initial_v: np.ndarray | None = None,
     initial_in_contact: bool | None = None,
     compiled: bool = True,
+    output_times_s: np.ndarray | None = None,
 ) -> Simulation:
     """A pass over `profile` (delta(t)), sampled at `sample_rate_hz` from t = 0.
 
     Starts from the static equilibrium at delta(0) with the given air pressure, at rest,
     unless an initial state is given. The pressure is the effective pressure on the lever.
+    `output_times_s` (strictly increasing, > 0) replaces the uniform samples, e.g. dense
+    only around the grating's edges; `sample_rate_hz` is then the most common rate among
+    them (the kernel precomputes its step there) and the duration is the last time.
     """
-    duration = profile.duration_s if duration_s is None else float(duration_s)
-    if sample_rate_hz <= 0.0 or duration <= 0.0:
-        raise ValueError("sample rate and duration must be positive")
-    h = 1.0 / sample_rate_hz
-    n_out = int(np.floor(duration * sample_rate_hz * (1.0 + 1e-12)))
-    out_t = np.arange(1, n_out + 1) * h
+    if output_times_s is not None:
+        out_t = np.ascontiguousarray(output_times_s, dtype=float)
+        if out_t.ndim != 1 or out_t.size == 0 or out_t[0] <= 0 or np.any(np.diff(out_t) <= 0):
+            raise ValueError("output times must be positive and strictly increasing")
+        duration = float(out_t[-1])
+        n_out = out_t.size
+        h = 1.0 / sample_rate_hz
+    else:
+        duration = profile.duration_s if duration_s is None else float(duration_s)
+        if sample_rate_hz <= 0.0 or duration <= 0.0:
+            raise ValueError("sample rate and duration must be positive")
+        h = 1.0 / sample_rate_hz
+        n_out = int(np.floor(duration * sample_rate_hz * (1.0 + 1e-12)))
+        out_t = np.arange(1, n_out + 1) * h
     t0 = profile.times_s[0]
     knot_t = np.ascontiguousarray(profile.times_s - t0)
     knot_d = np.ascontiguousarray(profile.heights_m)

@@ -1,0 +1,150 @@
+"""`rig envelope`: the operating envelope, critical scan speed against air pressure.
+
+    rig envelope [--cantilever stiff|soft|all] [--preset paper|tuned|all]
+                 [--pressures "0, 10, 20, 40, 60, 100 Pa"] [--speeds 1um/s..2m/s]
+                 [--tolerance 10nm] [--map-speeds 20] [--periods 10]
+                 [--workers N | --scheduler tcp://HOST:PORT] [--out FILE.h5] [--json] [--resume]
+
+Every model run is a dask task (LocalCluster of --workers processes by default); the study
+file keeps each run as it arrives, so a killed study continues with --resume (docs/envelope.md).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from rig.errors import UsageError
+
+DEFAULT_PRESSURES = "0, 10, 20, 40, 60, 100 Pa"
+DEFAULT_SPEEDS = "1um/s..2m/s"
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "envelope",
+        help="critical scan speed vs air pressure per lever (the operating envelope)",
+        description=__doc__,
+    )
+    parser.add_argument("--cantilever", choices=("stiff", "soft", "all"), default="all")
+    parser.add_argument("--preset", choices=("paper", "tuned", "all"), default="all")
+    parser.add_argument(
+        "--pressures", default=DEFAULT_PRESSURES, help=f"effective pressures [{DEFAULT_PRESSURES}]"
+    )
+    parser.add_argument("--speeds", default=DEFAULT_SPEEDS, help=f"speed range [{DEFAULT_SPEEDS}]")
+    parser.add_argument(
+        "--tolerance", default="10nm", help="limit on bounce and rms height error [10nm]"
+    )
+    parser.add_argument(
+        "--map-speeds", type=_count("--map-speeds", 2), default=20,
+        help="speeds of the coarse map, log-spaced; also the bracketing ladder [20]",
+    )  # fmt: skip
+    parser.add_argument(
+        "--periods", type=_count("--periods", 1), default=10,
+        help="grating periods judged per run, after one start-up period [10]",
+    )  # fmt: skip
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers", type=_count("--workers", 1), default=None,
+        help="worker processes of the LocalCluster [the machine's cores]",
+    )  # fmt: skip
+    where.add_argument("--scheduler", default=None, help="an existing dask scheduler's address")
+    parser.add_argument("--out", default="runs", help="folder (timestamped name) or .h5 file")
+    parser.add_argument("--resume", action="store_true", help="continue the study in --out FILE.h5")
+    parser.add_argument("--json", action="store_true", help="print the results as JSON")
+    parser.set_defaults(func=run)
+
+
+def _count(name: str, minimum: int):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise UsageError(f"{name} must be a whole number, got {text!r}") from None
+        if value < minimum:
+            raise UsageError(f"{name} must be {minimum} or more")
+        return value
+
+    return parse
+
+
+def study_spec(args):
+    """The StudySpec the options describe (units read, bounds checked)."""
+    from rig.envelope.model_run import RunSettings
+    from rig.envelope.options import parse_positive, parse_quantity_list, parse_range
+    from rig.envelope.spec import StudySpec
+
+    pressures = parse_quantity_list(args.pressures, "Pa", name="--pressures")
+    if any(p < 0 for p in pressures):
+        raise UsageError("--pressures: pressures must be zero or positive")
+    if 0.0 not in pressures:
+        raise UsageError("--pressures must include 0 Pa: the speed-up is against no air")
+    low, high = parse_range(args.speeds, "m/s", name="--speeds")
+    tolerance = parse_positive(args.tolerance, "m", name="--tolerance")
+    levers = ("stiff", "soft") if args.cantilever == "all" else (args.cantilever,)
+    presets = ("paper", "tuned") if args.preset == "all" else (args.preset,)
+    return StudySpec(
+        cantilevers=levers,
+        presets=presets,
+        pressures_pa=tuple(sorted(pressures)),
+        speed_min_m_per_s=low,
+        speed_max_m_per_s=high,
+        map_speeds=args.map_speeds,
+        settings=RunSettings(tolerance_m=tolerance, evaluated_periods=args.periods),
+    )
+
+
+def _scheduler_address(text: str | None) -> str | None:
+    if text is None:
+        return None
+    if not text.startswith(("tcp://", "tls://", "inproc://", "ucx://")) or ":" not in text[6:]:
+        raise UsageError(f"--scheduler: expected an address like tcp://HOST:PORT, got {text!r}")
+    return text
+
+
+def format_cases(cases: list[dict]) -> str:
+    lines = [f"{'lever':>6} {'preset':>6} {'P (Pa)':>7} {'v_c':>12} {'speed-up':>9}  status"]
+    for c in cases:
+        v = c["critical_speed_m_per_s"]
+        speed = (
+            "—" if v is None else (f"{v * 1e3:.4g} mm/s" if v >= 1e-3 else f"{v * 1e6:.4g} µm/s")
+        )
+        up = "—" if c["speedup"] is None else f"{c['speedup']:.3g}x"
+        lines.append(
+            f"{c['cantilever']:>6} {c['preset']:>6} {c['pressure_pa']:>7g} {speed:>12} "
+            f"{up:>9}  {c['status']}"
+        )
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    from rig.envelope.runner import run_envelope
+
+    scheduler = _scheduler_address(args.scheduler)
+    try:
+        spec = study_spec(args)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    if args.resume:
+        path = Path(args.out)
+        if path.suffix.lower() not in (".h5", ".hdf5", ".nxs"):
+            raise UsageError("--resume needs --out FILE.h5, the study file to continue")
+    else:
+        from rig.run_session import output_path
+
+        path = output_path(args.out, "envelope")
+    print(f"study file: {path}", file=sys.stderr, flush=True)
+    outcome = run_envelope(
+        spec, path, resume=args.resume, workers=args.workers, scheduler=scheduler
+    )
+    if args.json:
+        print(json.dumps(outcome.as_json(), indent=2))
+    else:
+        print(format_cases(outcome.cases))
+        print()
+        print(outcome.table)
+    print(f"study file: {outcome.path} ({outcome.model_runs} model runs)", file=sys.stderr)
+    if outcome.png:
+        print(f"figure: {outcome.png}", file=sys.stderr)
+    return 0

@@ -1,0 +1,86 @@
+"""Where the model runs execute: serially in this process, or as dask.distributed tasks.
+
+Both offer `submit(task, priority)` and `next_done() -> (task, figures)`; the study loop does
+not know which it has. The dask one sends `run_model(task)` (a pure function of its
+parameters) to a LocalCluster or to an existing scheduler; higher priority runs first, which
+the study uses to let bisection steps overtake the remaining coarse-map runs.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+from rig.envelope.model_run import ModelTask, RunFigures, run_model
+
+
+class SerialExecutor:
+    """Runs each task when it is asked for its result (one process, one core)."""
+
+    def __init__(self) -> None:
+        self._queue: deque[ModelTask] = deque()
+
+    def submit(self, task: ModelTask, priority: int = 0) -> None:
+        if priority > 0:
+            self._queue.appendleft(task)
+        else:
+            self._queue.append(task)
+
+    def next_done(self) -> tuple[ModelTask, RunFigures]:
+        task = self._queue.popleft()
+        return task, run_model(task)
+
+    def close(self) -> None:
+        pass
+
+
+def warm_kernel() -> bool:
+    """Load (or compile) the model kernel in this process: run on every worker first."""
+    from rig.envelope.model_run import RunSettings
+
+    settings = RunSettings(transient_periods=0, evaluated_periods=1, samples_per_period=10)
+    run_model(ModelTask("stiff", "tuned", 0.0, 1e-3, settings))
+    return True
+
+
+class DaskExecutor:
+    """Tasks on a dask.distributed client (LocalCluster or `--scheduler` address)."""
+
+    def __init__(self, client) -> None:
+        from distributed import as_completed
+
+        self._client = client
+        self._completed = as_completed()
+        self._tasks: dict[str, ModelTask] = {}
+
+    def submit(self, task: ModelTask, priority: int = 0) -> None:
+        key = f"envelope-run-{task.key}"
+        future = self._client.submit(run_model, task, key=key, priority=priority, pure=False)
+        self._tasks[future.key] = task
+        self._completed.add(future)
+
+    def next_done(self) -> tuple[ModelTask, RunFigures]:
+        future = next(self._completed)
+        task = self._tasks.pop(future.key)
+        figures = future.result()  # a task that raised re-raises here, with its message
+        future.release()
+        return task, figures
+
+    def close(self) -> None:
+        pass
+
+
+def start_client(workers: int | None, scheduler: str | None):
+    """A dask client: on an existing scheduler, or on a new LocalCluster of `workers`
+    single-threaded worker processes (the kernel holds the GIL: processes, not threads)."""
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        return Client(scheduler, timeout="10s"), None
+    cluster = LocalCluster(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        host="127.0.0.1",
+    )
+    return Client(cluster), cluster

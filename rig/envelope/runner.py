@@ -1,0 +1,120 @@
+"""`rig envelope` as a function: create or resume the study file, run it, write the results.
+
+    outcome = run_envelope(spec, Path("runs/envelope.h5"), workers=2)
+    outcome.cases          # [{"cantilever", "preset", "pressure_pa", "critical_speed_m_per_s",
+                           #   "speedup", ...}, ...]
+
+`executor="dask"` (default) starts a LocalCluster of `workers` processes on 127.0.0.1, or
+connects to `scheduler`; `executor="serial"` runs every model run in this process (the bench's
+baseline). The result does not depend on which: every run is a pure function of its task.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from rig.envelope import claims, nexus, store
+from rig.envelope.analysis import LeverEnvelope
+from rig.envelope.executors import DaskExecutor, SerialExecutor, start_client, warm_kernel
+from rig.envelope.figure import plot_envelopes
+from rig.envelope.progress import ProgressBar
+from rig.envelope.spec import StudySpec
+from rig.envelope.study import run_study
+from rig.errors import RunFailed
+
+
+@dataclass
+class EnvelopeOutcome:
+    path: Path
+    png: Path | None
+    run_uid: str
+    envelopes: list[LeverEnvelope]
+    comparison: list[dict]
+    table: str
+    wall_time_s: float
+    model_runs: int
+    measured: list[dict] = field(default_factory=list)
+
+    @property
+    def cases(self) -> list[dict]:
+        return [case for env in self.envelopes for case in env.as_cases()]
+
+    def as_json(self) -> dict:
+        return {
+            "study_file": str(self.path),
+            "figure": str(self.png) if self.png else None,
+            "run_uid": self.run_uid,
+            "cases": self.cases,
+            "levers": [env.summary() for env in self.envelopes],
+            "comparison": self.comparison,
+            "measured": self.measured,
+            "model_runs": self.model_runs,
+            "wall_time_s": self.wall_time_s,
+        }
+
+
+def png_path(path: Path) -> Path:
+    return path.with_suffix(".png")
+
+
+def run_envelope(
+    spec: StudySpec | None,
+    path: Path,
+    *,
+    resume: bool = False,
+    executor: str = "dask",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: bool = True,
+    stop_after: int | None = None,
+    figure: bool = True,
+) -> EnvelopeOutcome | None:
+    """Run the study into `path` (new, or continued with `resume`). None if stopped early."""
+    started = time.perf_counter()
+    if resume:
+        spec, run_uid, status = store.open_for_resume(path, spec)
+    else:
+        run_uid, status = store.create_study_file(path, spec), "running"
+    if status == "complete":
+        raise RunFailed(f"{path} is a complete study already; nothing to resume")
+    bar = ProgressBar("envelope") if progress else None
+    client = cluster = None
+    try:
+        if executor == "serial":
+            runner = SerialExecutor()
+            warm_kernel()
+        else:
+            warm_kernel()  # compile (or load) once here, so the workers find the cache warm
+            client, cluster = start_client(workers, scheduler)
+            client.run(warm_kernel)
+            runner = DaskExecutor(client)
+        envelopes = run_study(
+            spec, path, runner, progress=bar.update if bar else None, stop_after=stop_after
+        )
+    finally:
+        if bar:
+            bar.close()
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    if envelopes is None:
+        return None
+    comparison = [claims.compare(env) for env in envelopes]
+    table = claims.format_table(comparison)
+    nexus.write_results(path, envelopes, comparison, table)
+    png = None
+    if figure:
+        png = png_path(path)
+        if png.exists():
+            print(f"rig: figure {png} exists, not overwritten", file=sys.stderr)
+            png = None
+        else:
+            plot_envelopes(envelopes, png, spec.settings.tolerance_m)
+    runs = len(store.read_runs(path))
+    return EnvelopeOutcome(
+        path, png, run_uid, envelopes, comparison, table, time.perf_counter() - started, runs
+    )

@@ -1,0 +1,91 @@
+"""The study loop: coarse-map runs and every case's bisection, fed to an executor.
+
+All coarse-map runs are submitted at once (they are also the bracketing ladder of every
+search). Each case's search then advances as its verdicts arrive: its next speed is submitted
+with a higher priority, so the sequential bisections of all cases overlap with each other and
+with the rest of the map, and the workers stay busy. Runs already in the file (`--resume`)
+are not submitted again: their stored figures answer the searches.
+
+Every finished run is appended to the study file when it arrives (at most `FLUSH_INTERVAL_S`
+later, in one write with the others that arrived meanwhile).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from rig.envelope import store
+from rig.envelope.analysis import LeverEnvelope, envelopes, search_for
+from rig.envelope.model_run import ModelTask, RunFigures
+from rig.envelope.spec import Case, StudySpec, is_ladder_speed
+
+FLUSH_INTERVAL_S = 0.25
+BISECTION_PRIORITY = 10
+
+
+def run_study(
+    spec: StudySpec,
+    path: Path,
+    executor,
+    *,
+    progress: Callable[[int, int], None] | None = None,
+    stop_after: int | None = None,
+) -> list[LeverEnvelope] | None:
+    """Run (or continue) the study kept in `path`; the envelopes, or None if stopped early.
+
+    `stop_after`: return after this many new runs were stored (tests of `--resume`).
+    """
+    done: dict[str, RunFigures] = {f.key: f for _, f in store.read_runs(path)}
+    searches = {case: search_for(spec) for case in spec.cases()}
+    in_flight: dict[str, Case] = {}
+    pending: list[tuple[str, RunFigures]] = []
+    stored_new = 0
+    last_flush = time.perf_counter()
+
+    def submit(case: Case, task: ModelTask, priority: int) -> None:
+        in_flight[task.key] = case
+        executor.submit(task, priority)
+
+    def advance(case: Case) -> None:
+        """Feed the case's search every verdict it has; submit the run it needs next."""
+        search = searches[case]
+        while (speed := search.next_speed()) is not None:
+            task = case.task(speed, spec.settings)
+            if task.key in done:
+                search.record(speed, done[task.key].allowed)
+                continue
+            if task.key not in in_flight:
+                submit(case, task, BISECTION_PRIORITY)
+            return
+
+    for case in spec.cases():
+        for task in (case.task(float(v), spec.settings) for v in spec.ladder_m_per_s()):
+            if task.key not in done:
+                submit(case, task, 0)
+    for case in spec.cases():
+        advance(case)
+
+    def report() -> None:
+        if progress is not None:
+            progress(len(done), max(spec.estimated_tasks(), len(done) + len(in_flight)))
+
+    report()
+    while in_flight:
+        task, figures = executor.next_done()
+        case = in_flight.pop(task.key)
+        done[task.key] = figures
+        role = "map" if is_ladder_speed(spec, task.speed_m_per_s) else "bisection"
+        pending.append((role, figures))
+        stored_new += 1
+        advance(case)
+        now = time.perf_counter()
+        if now - last_flush >= FLUSH_INTERVAL_S or not in_flight or stop_after == stored_new:
+            store.append_runs(path, pending)
+            pending.clear()
+            last_flush = now
+        report()
+        if stop_after is not None and stored_new >= stop_after:
+            return None
+    return envelopes(spec, done)
