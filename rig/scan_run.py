@@ -129,6 +129,7 @@ def run_scan(
     x_scale_override: float | None = None,
     protocol: str = grating_scan.NAME,
     retrace: bool = False,
+    extra_attrs: dict[str, str] | None = None,
 ) -> RunOutcome[ScanResult]:
     """`x_scale_override`: use this X coefficient instead of the stage record's (the stage
     calibration measures in the sensor's own units with 1.0)."""
@@ -176,6 +177,7 @@ def run_scan(
                     "retrace": retrace,
                 }
             ),
+            **(extra_attrs or {}),  # e.g. the envelope a `--speed max` came from
         },
     )
 
