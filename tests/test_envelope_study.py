@@ -1,0 +1,98 @@
+"""A small envelope study end to end (serial executor): maps, v_c(P), speed-up, the NeXus
+file, and the `--speed max` lookup on it."""
+
+from __future__ import annotations
+
+import math
+
+import h5py
+import numpy as np
+import pytest
+
+from rig.envelope.lookup import allowed_speed
+from rig.envelope.runner import run_envelope
+from rig.errors import UsageError
+from tests.envelope_helpers import tiny_study
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    path = tmp_path_factory.mktemp("envelope") / "study.h5"
+    outcome = run_envelope(tiny_study(), path, executor="serial", progress=False)
+    return outcome
+
+
+def test_map_and_critical_speeds_are_consistent(study):
+    (env,) = study.envelopes
+    assert env.map_rms_height_error_m.shape == (2, 6)
+    for i, critical in enumerate(env.critical):
+        assert critical.status == "found"
+        assert critical.refused_m_per_s / critical.speed_m_per_s <= 1.02
+        below = env.map_speeds_m_per_s <= critical.speed_m_per_s
+        # every ladder speed up to v_c passed both criteria, the next one did not
+        assert env.map_allowed[i, below].all()
+        assert not env.map_allowed[i, int(np.argmax(~below))]
+        # the verdict is exactly the two criteria on the stored figures
+        tol = tiny_study().settings.tolerance_m
+        ok = (env.map_bounce_m[i] <= tol) & (env.map_rms_height_error_m[i] <= tol)
+        np.testing.assert_array_equal(ok, env.map_allowed[i])
+
+
+def test_air_raises_the_soft_levers_critical_speed_past_fig_10b(study):
+    # docs/model.md, Fig. 10b (tuned): at 1.12 mm/s the soft lever bounces 106 nm without air
+    # and stays in contact at 60 Pa; so v_c(0) < 1.12 mm/s < v_c(60 Pa), a speed-up > 1.5
+    (env,) = study.envelopes
+    v0, v60 = env.critical_speeds_m_per_s
+    assert v0 < 1.12e-3 < v60
+    assert env.speedup[0] == 1.0
+    assert env.speedup[1] == pytest.approx(v60 / v0, rel=1e-12)
+    assert env.best_pressure_pa == 60.0
+    assert env.window_pa == (60.0, 60.0)
+    cases = study.cases
+    assert [c["pressure_pa"] for c in cases] == [0.0, 60.0]
+    assert {"cantilever", "preset", "pressure_pa", "critical_speed_m_per_s", "speedup"} <= set(
+        cases[0]
+    )
+
+
+def test_study_file_is_nexus_with_every_group_classed(study):
+    with h5py.File(study.path, "r") as f:
+        assert f.attrs["status"] == "complete"
+        assert f.attrs["format"] == "afm-rig-envelope"
+        assert f.attrs["software_version"]
+        groups = []
+        f.visititems(lambda name, obj: groups.append(name) if isinstance(obj, h5py.Group) else 0)
+        for name in groups:
+            assert "NX_class" in f[name].attrs, name
+        entry = f["entry"]
+        default = entry[entry.attrs["default"]]
+        assert default.attrs["NX_class"] == "NXdata"
+        curve = entry["critical_speed_soft_tuned"]
+        np.testing.assert_array_equal(curve["pressure_pa"][:], [0.0, 60.0])
+        m = entry["map_soft_tuned"]
+        assert m[m.attrs["signal"]].shape == (2, 6)
+        assert entry["model_runs"].attrs["rows"] == study.model_runs
+        assert f["entry/study"].attrs["map_speeds"] == 6
+    assert study.png is not None and study.png.stat().st_size > 10_000
+
+
+def test_comparison_with_the_paper_is_stated(study):
+    (row,) = study.comparison
+    assert row["paper_speedup"] == "at least 10x"
+    assert row["speedup_verdict"].startswith(("agrees", "does not agree"))
+    assert row["pressure_verdict"] == "does not agree: the best pressure is 60 Pa"
+
+
+def test_speed_max_lookup_takes_margin_times_v_c(study):
+    (env,) = study.envelopes
+    v0, v60 = env.critical_speeds_m_per_s
+    at60 = allowed_speed(study.path, "soft", "tuned", 60.0, 0.7)
+    assert at60.speed_m_per_s == pytest.approx(0.7 * v60, rel=1e-12)
+    assert at60.envelope_run_uid == study.run_uid
+    # between studied pressures the lower v_c of the two neighbours: nothing between verified
+    at30 = allowed_speed(study.path, "soft", "tuned", 30.0, 1.0)
+    assert at30.speed_m_per_s == pytest.approx(min(v0, v60), rel=1e-12)
+    for cantilever, pressure in (("stiff", 0.0), ("soft", 100.0)):
+        with pytest.raises(UsageError, match="rig envelope"):
+            allowed_speed(study.path, cantilever, "tuned", pressure, 0.7)
+    assert math.isfinite(at60.critical_speed_m_per_s)
