@@ -21,7 +21,7 @@ from rig.envelope.analysis import LeverEnvelope, envelopes, search_for
 from rig.envelope.model_run import ModelTask, RunFigures
 from rig.envelope.spec import Case, StudySpec, is_ladder_speed
 
-FLUSH_INTERVAL_S = 0.25
+FLUSH_INTERVAL_S = 1.0  # a write costs ~30 ms of the client: at most one a second
 BISECTION_PRIORITY = 10
 
 
