@@ -21,11 +21,11 @@ from rig.envelope.runner import run_envelope
 from tests.conftest import REPO, run_rig
 from tests.envelope_helpers import assert_same_content, tiny_study
 
-# one lever, two pressures, 12 ladder speeds at the default run length: ~40 runs of ~25 ms,
-# long enough on one worker to be killed half-way
+# one lever, three pressures, 30 ladder speeds at the default run length: ~110 runs of
+# ~25 ms, long enough on one worker to be killed part-way (the file is written once a second)
 STUDY_OPTIONS = [
-    "--cantilever", "soft", "--preset", "tuned", "--pressures", "0, 60 Pa",
-    "--speeds", "10um/s..10mm/s", "--map-speeds", "12",
+    "--cantilever", "soft", "--preset", "tuned", "--pressures", "0, 20, 60 Pa",
+    "--speeds", "10um/s..10mm/s", "--map-speeds", "30",
 ]  # fmt: skip
 
 
@@ -67,7 +67,7 @@ def test_killed_study_resumes_to_the_same_file_as_an_uninterrupted_one(tmp_path)
     first = re.search(r"\] (\d+)/(\d+) model runs", resumed.stderr)
     assert first and int(first.group(1)) == stored_at_kill  # finished runs were not redone
     result = json.loads(resumed.stdout)
-    assert len(result["cases"]) == 2
+    assert len(result["cases"]) == 3
 
     reference = tmp_path / "uninterrupted.h5"
     spec = study_spec(build_parser().parse_args(["envelope", *STUDY_OPTIONS]))
