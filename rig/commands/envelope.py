@@ -4,6 +4,11 @@
                  [--pressures "0, 10, 20, 40, 60, 100 Pa"] [--speeds 1um/s..2m/s]
                  [--tolerance 10nm] [--map-speeds 20] [--periods 10]
                  [--workers N | --scheduler tcp://HOST:PORT] [--out FILE.h5] [--json] [--resume]
+                 [--measure [--config FILE.toml] [--seed N]]
+
+--measure also runs a ladder of real scans (the --map-speeds speeds of --speeds, at each
+pressure) on the rig of --config (the simulated rig by default) and puts the critical speed
+the contact-loss detector finds beside the modelled one.
 
 Every model run is a dask task (LocalCluster of --workers processes by default); the study
 file keeps each run as it arrives, so a killed study continues with --resume (docs/envelope.md).
@@ -53,6 +58,11 @@ def register(subparsers) -> None:
     parser.add_argument("--out", default="runs", help="folder (timestamped name) or .h5 file")
     parser.add_argument("--resume", action="store_true", help="continue the study in --out FILE.h5")
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
+    parser.add_argument(
+        "--measure", action="store_true", help="also measure v_c with a ladder of real scans"
+    )
+    parser.add_argument("--config", default=None, help="rig config for --measure [simulated]")
+    parser.add_argument("--seed", type=_count("--seed", 0), default=None, help="for --measure")
     parser.set_defaults(func=run)
 
 
@@ -84,6 +94,16 @@ def study_spec(args):
     tolerance = parse_positive(args.tolerance, "m", name="--tolerance")
     levers = ("stiff", "soft") if args.cantilever == "all" else (args.cantilever,)
     presets = ("paper", "tuned") if args.preset == "all" else (args.preset,)
+    if getattr(args, "measure", False):
+        from rig.protocols.grating_scan import MAX_SPEED_UM_S
+        from sim_backends.tip import TipParameters
+
+        world = TipParameters().preset  # the simulated rig's tip is the model under this preset
+        if args.preset not in ("all", world):
+            raise UsageError(f"--measure compares with the rig's model preset, {world!r}")
+        presets = (world,)
+        if high > MAX_SPEED_UM_S * 1e-6:
+            raise UsageError(f"--measure: a scan goes at most {MAX_SPEED_UM_S / 1e3:g} mm/s")
     return StudySpec(
         cantilevers=levers,
         presets=presets,
@@ -118,6 +138,27 @@ def format_cases(cases: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _measurement(args, spec, path: Path):
+    """The `measure` step of run_envelope: ladders of real scans beside the model."""
+    from rig.config import load_config
+    from rig.envelope.measure import beside_model, measure_ladder
+
+    config = load_config(args.config)  # checked now, before the model study starts
+    ladder = spec.ladder_m_per_s()
+    scans = path.with_name(path.stem + "-scans")
+
+    def measure(envelopes):
+        rows = []
+        for cantilever in spec.cantilevers:
+            rows += measure_ladder(
+                config, cantilever, tuple(sorted(spec.pressures_pa)), ladder, scans,
+                seed=args.seed, progress=lambda m: print(m, file=sys.stderr, flush=True),
+            )  # fmt: skip
+        return beside_model(rows, envelopes, spec.presets[0], ladder)
+
+    return measure
+
+
 def run(args) -> int:
     from rig.envelope.runner import run_envelope
 
@@ -135,8 +176,9 @@ def run(args) -> int:
 
         path = output_path(args.out, "envelope")
     print(f"study file: {path}", file=sys.stderr, flush=True)
+    measure = _measurement(args, spec, path) if args.measure else None
     outcome = run_envelope(
-        spec, path, resume=args.resume, workers=args.workers, scheduler=scheduler
+        spec, path, resume=args.resume, workers=args.workers, scheduler=scheduler, measure=measure
     )
     if args.json:
         print(json.dumps(outcome.as_json(), indent=2))
@@ -144,6 +186,11 @@ def run(args) -> int:
         print(format_cases(outcome.cases))
         print()
         print(outcome.table)
+        if outcome.measured:
+            from rig.envelope.measure import format_measured
+
+            print()
+            print(format_measured(outcome.measured))
     print(f"study file: {outcome.path} ({outcome.model_runs} model runs)", file=sys.stderr)
     if outcome.png:
         print(f"figure: {outcome.png}", file=sys.stderr)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -71,8 +72,13 @@ def run_envelope(
     progress: bool = True,
     stop_after: int | None = None,
     figure: bool = True,
+    measure: Callable[[list[LeverEnvelope]], list[dict]] | None = None,
 ) -> EnvelopeOutcome | None:
-    """Run the study into `path` (new, or continued with `resume`). None if stopped early."""
+    """Run the study into `path` (new, or continued with `resume`). None if stopped early.
+
+    `measure(envelopes)`, if given, runs after the model study and returns the measured
+    critical speeds (rig.envelope.measure) that go beside the modelled ones.
+    """
     started = time.perf_counter()
     if resume:
         spec, run_uid, status = store.open_for_resume(path, spec)
@@ -105,7 +111,8 @@ def run_envelope(
         return None
     comparison = [claims.compare(env) for env in envelopes]
     table = claims.format_table(comparison)
-    nexus.write_results(path, envelopes, comparison, table)
+    measured = measure(envelopes) if measure is not None else []
+    nexus.write_results(path, envelopes, comparison, table, measured)
     png = None
     if figure:
         png = png_path(path)
@@ -113,8 +120,9 @@ def run_envelope(
             print(f"rig: figure {png} exists, not overwritten", file=sys.stderr)
             png = None
         else:
-            plot_envelopes(envelopes, png, spec.settings.tolerance_m)
+            plot_envelopes(envelopes, png, spec.settings.tolerance_m, measured)
     runs = len(store.read_runs(path))
     return EnvelopeOutcome(
-        path, png, run_uid, envelopes, comparison, table, time.perf_counter() - started, runs
-    )
+        path, png, run_uid, envelopes, comparison, table, time.perf_counter() - started, runs,
+        measured,
+    )  # fmt: skip
