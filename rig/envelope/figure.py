@@ -83,7 +83,10 @@ def plot_envelopes(
                     mec="black", ms=8, label="measured (simulated rig)",
                 )  # fmt: skip
         ax.set_yscale("log")
-        ax.set_ylim(y_edges[0], y_edges[-1])
+        top = y_edges[-1]
+        if math.isfinite(v0):  # the paper's claim stays in view above a short speed range
+            top = max(top, 1.5 * claim.min_speedup * v0)
+        ax.set_ylim(y_edges[0], top)
         ax.set_xlim(x_edges[0], x_edges[-1])
         ax.set_xlabel("effective air pressure (Pa)")
         ax.set_ylabel("scan speed (m/s)")
