@@ -27,7 +27,8 @@ def test_measured_ladder_on_the_simulated_rig(tmp_path, capsys):
     (row,) = result["measured"]
     assert row["preset"] == "tuned"  # the simulated rig's tip
     verdicts = [r["contact_lost"] for r in row["rungs"]]
-    assert verdicts == [False, True]
+    assert verdicts == [False, True]  # the last rung: nothing above it to confirm a loss
+    assert row["first_lost_m_per_s"] == row["rungs"][1]["speed_m_per_s"]
     assert row["measured_critical_speed_m_per_s"] == row["rungs"][0]["speed_m_per_s"]
     # each rung's verdict is the detector's, as recorded in that scan's own run file
     for rung in row["rungs"]:

@@ -2,8 +2,11 @@
 
 For each pressure, grating scans (rig.scan_run.run_scan, the ordinary scan with its run
 file) go up a ladder of speeds; the signal-based contact-loss detector (rig/analysis/
-contact.py) judges each scan's first line. The measured critical speed is the fastest rung
-before the first scan that lost contact; the ladder stops there. On the simulated rig the
+contact.py) judges each scan's first line. The detector has false alarms (its threshold is
+set for 1 % per pass from the noise; on the simulated rig it flags a lone sample now and
+then), so one flagged rung followed by a kept one is an isolated loss, recorded but not the
+end: the ladder stops at two lost rungs in a row, and the measured critical speed is the
+fastest kept rung below them. On the simulated rig the
 tip is the dynamic model under the world's preset (tuned), so the modelled v_c of that preset
 is what it is shown beside.
 
@@ -68,17 +71,21 @@ def measure_ladder(
                     f"measure: {cantilever} lever, {pressure:g} Pa, {speed * 1e3:.4g} mm/s: "
                     f"contact {'LOST' if lost else 'kept'}"
                 )
-            if lost:
+            if len(rungs) >= 2 and rungs[-1]["contact_lost"] and rungs[-2]["contact_lost"]:
                 break
-        kept = [r["speed_m_per_s"] for r in rungs if not r["contact_lost"]]
+        losses = [r["contact_lost"] for r in rungs]
+        end = next((i for i in range(len(losses) - 1) if losses[i] and losses[i + 1]), None)
+        if end is None and losses and losses[-1]:
+            end = len(losses) - 1  # the last rung lost, with nothing above it to confirm
+        below = rungs if end is None else rungs[:end]
+        kept = [r["speed_m_per_s"] for r in below if not r["contact_lost"]]
         results.append(
             {
                 "cantilever": cantilever,
                 "pressure_pa": float(pressure),
                 "measured_critical_speed_m_per_s": kept[-1] if kept else None,
-                "first_lost_m_per_s": rungs[-1]["speed_m_per_s"]
-                if rungs[-1]["contact_lost"]
-                else None,
+                "first_lost_m_per_s": None if end is None else rungs[end]["speed_m_per_s"],
+                "isolated_losses_m_per_s": [r["speed_m_per_s"] for r in below if r["contact_lost"]],
                 "rungs": rungs,
             }
         )
