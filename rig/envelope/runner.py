@@ -24,7 +24,7 @@ from rig.envelope.figure import plot_envelopes
 from rig.envelope.progress import ProgressBar
 from rig.envelope.spec import StudySpec
 from rig.envelope.study import run_study
-from rig.errors import RunFailed
+from rig.errors import RunFailed, UsageError
 
 
 @dataclass
@@ -57,6 +57,14 @@ class EnvelopeOutcome:
         }
 
 
+def _connect(workers: int | None, scheduler: str | None):
+    try:
+        return start_client(workers, scheduler)
+    except (OSError, TimeoutError) as exc:
+        where = f"the scheduler at {scheduler}" if scheduler else "a LocalCluster"
+        raise RunFailed(f"cannot start or reach {where} ({exc})") from None
+
+
 def png_path(path: Path) -> Path:
     return path.with_suffix(".png")
 
@@ -80,23 +88,27 @@ def run_envelope(
     critical speeds (rig.envelope.measure) that go beside the modelled ones.
     """
     started = time.perf_counter()
-    if resume:
-        spec, run_uid, status = store.open_for_resume(path, spec)
-    else:
-        run_uid, status = store.create_study_file(path, spec), "running"
-    if status == "complete":
-        raise RunFailed(f"{path} is a complete study already; nothing to resume")
+    if resume:  # checked before any cluster starts
+        spec, _, status = store.open_for_resume(path, spec)
+        if status == "complete":
+            raise RunFailed(f"{path} is a complete study already; nothing to resume")
+    elif path.exists():
+        raise UsageError(f"{path} already exists; files are never overwritten (--resume?)")
     bar = ProgressBar("envelope") if progress else None
     client = cluster = None
     try:
+        warm_kernel()  # compile (or load) once here, so the workers find the cache warm
         if executor == "serial":
             runner = SerialExecutor()
-            warm_kernel()
         else:
-            warm_kernel()  # compile (or load) once here, so the workers find the cache warm
-            client, cluster = start_client(workers, scheduler)
+            client, cluster = _connect(workers, scheduler)
             client.run(warm_kernel)
             runner = DaskExecutor(client)
+        # the file is made once the executor is up: a scheduler that cannot be reached
+        # leaves nothing behind
+        run_uid = (
+            store.open_for_resume(path, spec)[1] if resume else store.create_study_file(path, spec)
+        )
         envelopes = run_study(
             spec, path, runner, progress=bar.update if bar else None, stop_after=stop_after
         )
