@@ -4,7 +4,7 @@
                  [--pressures "0, 10, 20, 40, 60, 100 Pa"] [--speeds 1um/s..2m/s]
                  [--tolerance 10nm] [--map-speeds 20] [--periods 10]
                  [--workers N | --scheduler tcp://HOST:PORT] [--out FILE.h5] [--json] [--resume]
-                 [--measure [--config FILE.toml] [--seed N]]
+                 [--measure [--config FILE.toml] [--seed N] [--calibration-dir DIR]]
 
 --measure also runs a ladder of real scans (the --map-speeds speeds of --speeds, at each
 pressure) on the rig of --config (the simulated rig by default) and puts the critical speed
@@ -63,6 +63,10 @@ def register(subparsers) -> None:
     )
     parser.add_argument("--config", default=None, help="rig config for --measure [simulated]")
     parser.add_argument("--seed", type=_count("--seed", 0), default=None, help="for --measure")
+    parser.add_argument(
+        "--calibration-dir", type=Path, default=None,
+        help="calibration records for --measure (an aero record made with this lever)",
+    )  # fmt: skip
     parser.set_defaults(func=run)
 
 
@@ -152,7 +156,8 @@ def _measurement(args, spec, path: Path):
         for cantilever in spec.cantilevers:
             rows += measure_ladder(
                 config, cantilever, tuple(sorted(spec.pressures_pa)), ladder, scans,
-                seed=args.seed, progress=lambda m: print(m, file=sys.stderr, flush=True),
+                seed=args.seed, calibration_dir=args.calibration_dir,
+                progress=lambda m: print(m, file=sys.stderr, flush=True),
             )  # fmt: skip
         return beside_model(rows, envelopes, spec.presets[0], ladder)
 

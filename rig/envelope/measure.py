@@ -37,6 +37,7 @@ def measure_ladder(
     out_dir: Path,
     *,
     seed: int | None = None,
+    calibration_dir: Path | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> list[dict]:
     """One entry per pressure: the rungs scanned and the measured critical speed."""
@@ -51,7 +52,10 @@ def measure_ladder(
                 grating_scan.PARAMETERS,
                 {"speed": f"{speed * 1e6:.9g}um/s", "pressure": f"{pressure:g}Pa"},
             )
-            outcome = run_scan(config, values, out_dir, cantilever=cantilever, seed=seed)
+            outcome = run_scan(
+                config, values, out_dir, cantilever=cantilever, seed=seed,
+                calibration_dir=calibration_dir,
+            )  # fmt: skip
             line = {}
             if outcome.result is not None:
                 line = outcome.result.analysis["passes"][0].get("first_line", {})
