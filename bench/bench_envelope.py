@@ -56,13 +56,14 @@ def _cpu_s(processes) -> float:
 
 
 def _run(spec: StudySpec, folder: Path, name: str, executor, processes):
+    """Wall time, CPU seconds of each process, runs and critical speeds of one study."""
     path = folder / f"{name}.h5"
     store.create_study_file(path, spec)
-    cpu0 = _cpu_s(processes)
+    cpu0 = [_cpu_s([p]) for p in processes]
     start = time.perf_counter()
     envelopes = run_study(spec, path, executor)
     wall = time.perf_counter() - start
-    cpu = _cpu_s(processes) - cpu0
+    cpu = [_cpu_s([p]) - c for p, c in zip(processes, cpu0, strict=True)]
     runs = len(store.read_runs(path))
     return wall, cpu, runs, [c.speed_m_per_s for e in envelopes for c in e.critical]
 
@@ -108,9 +109,11 @@ def main() -> int:
         f"shut-down {t_stop:.2f} s, not in the time)"
     )
     print(f"parallel efficiency:      {100 * efficiency:6.1f} %  (goal >= 80 %)")
+    serial_cpu, client_cpu, worker_cpu = cpu_serial[0], cpu_cluster[0], sum(cpu_cluster[1:])
     print(
-        f"CPU: serial {cpu_serial:.2f} s, cluster {cpu_cluster:.2f} s (client + workers): "
-        f"CPU efficiency {100 * cpu_serial / cpu_cluster:.1f} %"
+        f"CPU: serial {serial_cpu:.2f} s; cluster {client_cpu:.2f} s client (scheduler, "
+        f"study loop, file) + {worker_cpu:.2f} s workers: CPU efficiency "
+        f"{100 * serial_cpu / (client_cpu + worker_cpu):.1f} %"
     )
     print(f"load average (1 min) at start {load_start:.2f}, at end {os.getloadavg()[0]:.2f}")
     print(f"same critical speeds:     {serial_vc == cluster_vc}")

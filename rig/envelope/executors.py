@@ -8,6 +8,7 @@ the study uses to let bisection steps overtake the remaining coarse-map runs.
 
 from __future__ import annotations
 
+import logging
 from collections import deque
 
 from rig.envelope.model_run import ModelTask, RunFigures, run_model
@@ -24,6 +25,10 @@ class SerialExecutor:
             self._queue.appendleft(task)
         else:
             self._queue.append(task)
+
+    def submit_many(self, tasks: list[ModelTask], priority: int = 0) -> None:
+        for task in tasks:
+            self.submit(task, priority)
 
     def next_done(self) -> tuple[ModelTask, RunFigures]:
         task = self._queue.popleft()
@@ -58,6 +63,16 @@ class DaskExecutor:
         self._tasks[future.key] = task
         self._completed.add(future)
 
+    def submit_many(self, tasks: list[ModelTask], priority: int = 0) -> None:
+        """Many tasks in one message to the scheduler (one submit each costs a round trip)."""
+        if not tasks:
+            return
+        keys = [f"envelope-run-{t.key}" for t in tasks]
+        futures = self._client.map(run_model, tasks, key=keys, priority=priority, pure=False)
+        for task, future in zip(tasks, futures, strict=True):
+            self._tasks[future.key] = task
+        self._completed.update(futures)
+
     def next_done(self) -> tuple[ModelTask, RunFigures]:
         future = next(self._completed)
         task = self._tasks.pop(future.key)
@@ -82,5 +97,6 @@ def start_client(workers: int | None, scheduler: str | None):
         processes=True,
         dashboard_address=None,
         host="127.0.0.1",
+        silence_logs=logging.ERROR,  # shutdown chatter is not the user's business
     )
     return Client(cluster), cluster

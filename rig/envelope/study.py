@@ -60,10 +60,13 @@ def run_study(
                 submit(case, task, BISECTION_PRIORITY)
             return
 
+    map_tasks = []
     for case in spec.cases():
         for task in (case.task(float(v), spec.settings) for v in spec.ladder_m_per_s()):
             if task.key not in done:
-                submit(case, task, 0)
+                in_flight[task.key] = case
+                map_tasks.append(task)
+    executor.submit_many(map_tasks, 0)  # the whole coarse map in one go
     for case in spec.cases():
         advance(case)
 
