@@ -8,7 +8,7 @@ import pytest
 from rig.cli import main
 from rig.envelope.runner import run_envelope
 from tests.conftest import run_rig
-from tests.envelope_helpers import tiny_study
+from tests.test_envelope_helpers import tiny_study
 
 
 @pytest.mark.parametrize(

@@ -19,7 +19,7 @@ from rig.cli import build_parser
 from rig.commands.envelope import study_spec
 from rig.envelope.runner import run_envelope
 from tests.conftest import REPO, run_rig
-from tests.envelope_helpers import assert_same_content, tiny_study
+from tests.test_envelope_helpers import assert_same_content, tiny_study
 
 # one lever, three pressures, 30 ladder speeds at the default run length: ~110 runs of
 # ~25 ms, long enough on one worker to be killed part-way (the file is written once a second)
@@ -114,13 +114,14 @@ def loopback_cluster(tmp_path):
             client.wait_for_workers(2, timeout=60)
         yield address
     finally:
-        for p in reversed(procs):
+        # workers first, while the scheduler can still hear them say goodbye; then it
+        for p in [*procs[1:], procs[0]]:
             os.killpg(p.pid, signal.SIGTERM)
-        for p in procs:
             try:
-                p.wait(timeout=20)
+                p.wait(timeout=5)
             except subprocess.TimeoutExpired:
                 os.killpg(p.pid, signal.SIGKILL)
+                p.wait(timeout=5)
 
 
 def test_study_on_a_scheduler_and_two_workers_gives_the_local_numbers(tmp_path, loopback_cluster):

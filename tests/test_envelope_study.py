@@ -12,7 +12,7 @@ import pytest
 from rig.envelope.lookup import allowed_speed
 from rig.envelope.runner import run_envelope
 from rig.errors import UsageError
-from tests.envelope_helpers import tiny_study
+from tests.test_envelope_helpers import tiny_study
 
 
 @pytest.fixture(scope="module")

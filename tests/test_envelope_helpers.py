@@ -1,4 +1,5 @@
-"""Shared by the envelope tests: a tiny study and a content comparison of two study files."""
+"""Shared by the envelope tests (no tests here): a tiny study and a content comparison of two
+study files."""
 
 from __future__ import annotations
 
