@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import itertools
 import json
-import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -103,5 +102,6 @@ class StudySpec:
         )
 
 
-def is_ladder_speed(spec: StudySpec, speed_m_per_s: float) -> bool:
-    return any(math.isclose(speed_m_per_s, v, rel_tol=1e-12) for v in spec.ladder_m_per_s())
+def is_ladder_speed(ladder_m_per_s: np.ndarray, speed_m_per_s: float) -> bool:
+    """Whether a run's speed is one of the coarse map's (else it is a bisection step)."""
+    return bool(np.any(np.isclose(ladder_m_per_s, speed_m_per_s, rtol=1e-12, atol=0.0)))

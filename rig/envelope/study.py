@@ -70,16 +70,19 @@ def run_study(
     for case in spec.cases():
         advance(case)
 
+    estimated = spec.estimated_tasks()  # once: it builds every map task
+    ladder = spec.ladder_m_per_s()
+
     def report() -> None:
         if progress is not None:
-            progress(len(done), max(spec.estimated_tasks(), len(done) + len(in_flight)))
+            progress(len(done), max(estimated, len(done) + len(in_flight)))
 
     report()
     while in_flight:
         task, figures = executor.next_done()
         case = in_flight.pop(task.key)
         done[task.key] = figures
-        role = "map" if is_ladder_speed(spec, task.speed_m_per_s) else "bisection"
+        role = "map" if is_ladder_speed(ladder, task.speed_m_per_s) else "bisection"
         pending.append((role, figures))
         stored_new += 1
         advance(case)
