@@ -3,6 +3,7 @@ file, and the `--speed max` lookup on it."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import h5py
@@ -96,3 +97,24 @@ def test_speed_max_lookup_takes_margin_times_v_c(study):
         with pytest.raises(UsageError, match="rig envelope"):
             allowed_speed(study.path, cantilever, "tuned", pressure, 0.7)
     assert math.isfinite(at60.critical_speed_m_per_s)
+
+
+def test_scan_at_speed_max_records_the_envelope_in_its_run_file(study, tmp_path, capsys):
+    from rig.cli import main
+
+    code = main(
+        [
+            "scan", "--speed", "max", "--envelope", str(study.path), "--cantilever", "soft",
+            "--length", "4um", "--out", str(tmp_path), "--json",
+        ]
+    )  # fmt: skip
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    run_file = json.loads(captured.out)["run_file"]
+    (env,) = study.envelopes
+    with h5py.File(run_file, "r") as f:
+        assert f.attrs["envelope_run_uid"] == study.run_uid
+        speed_um_s = json.loads(f.attrs["protocol_parameters_json"])["speed_um/s"]
+    # 0.7 x v_c(0 Pa), to the 6 digits the speed is passed on with
+    assert speed_um_s == pytest.approx(0.7 * env.critical_speeds_m_per_s[0] * 1e6, rel=1e-5)
+    assert "--speed max" in captured.err
