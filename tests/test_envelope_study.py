@@ -81,7 +81,9 @@ def test_comparison_with_the_paper_is_stated(study):
     (row,) = study.comparison
     assert row["paper_speedup"] == "at least 10x"
     assert row["speedup_verdict"].startswith(("agrees", "does not agree"))
-    assert row["pressure_verdict"] == "does not agree: the best pressure is 60 Pa"
+    assert row["pressure_verdict"].startswith(
+        "does not agree: the best pressure is 60 Pa, the highest"
+    )
 
 
 def test_speed_max_lookup_takes_margin_times_v_c(study):

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from rig.envelope.analysis import LeverEnvelope
+from rig.envelope.analysis import WINDOW_SPEEDUP, LeverEnvelope
 
 
 @dataclass(frozen=True)
@@ -50,10 +50,17 @@ def compare(envelope: LeverEnvelope) -> dict:
         speedup_verdict += " (a lower bound: v_c reached the top of the speed range)"
     if not math.isfinite(best) or not speedup > 1.0:
         pressure_verdict = "does not agree: no pressure raises the critical speed"
+    elif not speedup > WINDOW_SPEEDUP:
+        pressure_verdict = (
+            f"does not agree: no pressure gives more than {WINDOW_SPEEDUP:g}x "
+            f"(at best {speedup:.3g}x at {best:g} Pa)"
+        )
     elif lo <= best <= hi:
         pressure_verdict = "agrees"
     else:
         pressure_verdict = f"does not agree: the best pressure is {best:g} Pa"
+        if best == float(envelope.pressures_pa.max()):
+            pressure_verdict += ", the highest studied (the speed-up still rises there)"
     window = envelope.window_pa
     return {
         "cantilever": envelope.cantilever,
