@@ -37,7 +37,7 @@ def _rows(path: Path) -> int:
     try:
         with h5py.File(path, "r", locking=False) as f:
             return int(f["entry/model_runs"].attrs["rows"])
-    except (OSError, KeyError):
+    except Exception:  # the writer may be mid-write: a partial read is not an answer yet
         return 0
 
 
