@@ -115,38 +115,14 @@ def _cell(figures: dict, key: str, fmt: str = "8.2f") -> str:
     return "—".rjust(int(fmt.split(".")[0])) if value is None else format(value, fmt)
 
 
-def _speed_from_envelope(args) -> dict[str, str]:
-    """`--speed max`: margin x the envelope's v_c at the scan's pressure(s); sets args.speed."""
-    from rig.envelope.lookup import allowed_speed
-    from sim_backends.tip import TipParameters
-
-    if args.envelope is None:
-        raise UsageError("--speed max needs --envelope FILE.h5; make one with `rig envelope`")
-    pressure = next(p for p in grating_scan.PARAMETERS if p.name == "pressure")
-    compare_air = grating_scan.COMPARE_AIR.parse(args.compare_air)
-    passes = (0.0, compare_air) if compare_air > 0 else (pressure.parse(args.pressure),)
-    preset = TipParameters().preset  # the simulated rig's model preset
-    found = min(
-        (allowed_speed(args.envelope, args.cantilever, preset, p, args.margin) for p in passes),
-        key=lambda e: e.speed_m_per_s,
-    )
-    args.speed = f"{found.speed_m_per_s * 1e6:.6g}um/s"
-    _progress(
-        f"--speed max: {args.speed} = {found.margin:g} x v_c {found.critical_speed_m_per_s:.4g} "
-        f"m/s ({found.cantilever} lever, {found.pressure_pa:g} Pa, envelope {found.envelope_path})"
-    )
-    return {
-        "envelope_run_uid": found.envelope_run_uid,
-        "envelope_file": found.envelope_path,
-        "envelope_margin": f"{found.margin:g}",
-        "envelope_critical_speed_m_per_s": f"{found.critical_speed_m_per_s:.9g}",
-    }
-
-
 def run(args) -> int:
     from rig.scan_run import run_scan
 
-    envelope_attrs = _speed_from_envelope(args) if args.speed == "max" else {}
+    envelope_attrs = {}
+    if args.speed == "max":  # rig/envelope/lookup.py: margin x v_c; sets args.speed
+        from rig.envelope.lookup import speed_max_for_scan
+
+        envelope_attrs = speed_max_for_scan(args, grating_scan, _progress)
     names = [p.name for p in grating_scan.PARAMETERS]
     values = parse_all(grating_scan.PARAMETERS, {n: getattr(args, n) for n in names})
     compare_air = grating_scan.COMPARE_AIR.parse(args.compare_air)

@@ -9,6 +9,7 @@ names the command that makes one.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -97,3 +98,34 @@ def allowed_speed(
         envelope_run_uid=run_uid,
         envelope_path=str(path),
     )
+
+
+def speed_max_for_scan(args, protocol, say: Callable[[str], None]) -> dict[str, str]:
+    """`rig scan --speed max`: set `args.speed` to margin x v_c for the scan's lever and
+    pressure(s) (with --compare-air the slower pass decides); the run-file attributes.
+
+    `protocol` is rig.protocols.grating_scan (its parameters read the pressure options).
+    """
+    from sim_backends.tip import TipParameters
+
+    if args.envelope is None:
+        raise UsageError("--speed max needs --envelope FILE.h5; make one with `rig envelope`")
+    pressure = next(p for p in protocol.PARAMETERS if p.name == "pressure")
+    compare_air = protocol.COMPARE_AIR.parse(args.compare_air)
+    passes = (0.0, compare_air) if compare_air > 0 else (pressure.parse(args.pressure),)
+    preset = TipParameters().preset  # the simulated rig's model preset
+    found = min(
+        (allowed_speed(args.envelope, args.cantilever, preset, p, args.margin) for p in passes),
+        key=lambda e: e.speed_m_per_s,
+    )
+    args.speed = f"{found.speed_m_per_s * 1e6:.6g}um/s"
+    say(
+        f"--speed max: {args.speed} = {found.margin:g} x v_c {found.critical_speed_m_per_s:.4g} "
+        f"m/s ({found.cantilever} lever, {found.pressure_pa:g} Pa, envelope {found.envelope_path})"
+    )
+    return {
+        "envelope_run_uid": found.envelope_run_uid,
+        "envelope_file": found.envelope_path,
+        "envelope_margin": f"{found.margin:g}",
+        "envelope_critical_speed_m_per_s": f"{found.critical_speed_m_per_s:.9g}",
+    }
