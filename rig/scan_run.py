@@ -143,7 +143,7 @@ def run_scan(
     protocol: str = grating_scan.NAME,
     retrace: bool = False,
     subscribers=(),
-    extra_attrs: dict | None = None,
+    extra_attrs: dict[str, str] | None = None,
 ) -> RunOutcome[ScanResult]:
     """The scan with values already parsed, through the engine.
 
@@ -254,7 +254,7 @@ def prepare_scan(
                     "retrace": retrace,
                 }
             ),
-            **(extra_attrs or {}),
+            **(extra_attrs or {}),  # e.g. the envelope a `--speed max` came from
         },
     )
 

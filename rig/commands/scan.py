@@ -38,6 +38,10 @@ def register(subparsers) -> None:
         "--retrace", action="store_true", help="also record each line scanned back (-X)"
     )
     parser.add_argument("--gwy", type=Path, default=None, help="export the image to Gwyddion")
+    parser.add_argument(
+        "--envelope", type=Path, default=None, help="envelope file for --speed max (rig envelope)"
+    )
+    parser.add_argument("--margin", type=float, default=0.7, help="of v_c for --speed max [0.7]")
     add_common_run_options(parser)
     parser.add_argument("--json", action="store_true", help="print the analysis as JSON")
     parser.set_defaults(func=run, stops_by_request=True)
@@ -114,6 +118,11 @@ def _cell(figures: dict, key: str, fmt: str = "8.2f") -> str:
 def run(args) -> int:
     from rig.scan_run import run_scan
 
+    envelope_attrs = {}
+    if args.speed == "max":  # rig/envelope/lookup.py: margin x v_c; sets args.speed
+        from rig.envelope.lookup import speed_max_for_scan
+
+        envelope_attrs = speed_max_for_scan(args, grating_scan, _progress)
     names = [p.name for p in grating_scan.PARAMETERS]
     values = parse_all(grating_scan.PARAMETERS, {n: getattr(args, n) for n in names})
     compare_air = grating_scan.COMPARE_AIR.parse(args.compare_air)
@@ -134,6 +143,7 @@ def run(args) -> int:
         cantilever=args.cantilever,
         sample=args.sample,
         retrace=args.retrace,
+        extra_attrs=envelope_attrs,
         **run_options(args),
         progress=_progress,
     )
