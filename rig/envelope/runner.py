@@ -92,7 +92,7 @@ def run_envelope(
         spec, _, status = store.open_for_resume(path, spec)
         if status == "complete":
             raise RunFailed(f"{path} is a complete study already; nothing to resume")
-    elif path.exists():
+    elif path.exists() and path.stat().st_size > 0:  # (an empty file is our claim on the name)
         raise UsageError(f"{path} already exists; files are never overwritten (--resume?)")
     bar = ProgressBar("envelope") if progress else None
     client = cluster = None

@@ -63,10 +63,12 @@ def _dtype(kind: str):
 
 def create_study_file(path: Path, spec: StudySpec) -> str:
     """A new, empty study file; returns its run id. Never overwrites."""
-    if path.exists():
+    if path.exists() and path.stat().st_size > 0:
         raise UsageError(f"{path} already exists; files are never overwritten (--resume?)")
     path.parent.mkdir(parents=True, exist_ok=True)
     run_uid = uuid.uuid4().hex
+    if path.exists():  # the empty claim output_path made on the name: ours to replace
+        path.unlink()
     with h5py.File(path, "x") as f:
         f.attrs.update(
             {
