@@ -23,6 +23,8 @@ COMMAND_MODULES = (
     "rig.commands.ramp",
     "rig.commands.scan",
     "rig.commands.show",
+    "rig.commands.runs",
+    "rig.commands.gui",
     "rig.commands.calibrate",
     "rig.commands.model",
     "rig.commands.devices",

@@ -1,0 +1,136 @@
+"""Making the window for `rig gui`, including its scripted uses (docs, tests).
+
+    rig gui --run PROTOCOL [--set NAME=VALUE ...] [--screenshot FILE.png] [--quit-when-done]
+    rig gui --open FILE.h5 --screenshot FILE.png
+    rig gui --follow FILE.h5 --quit-after 3s
+
+Everything the command line can refuse is refused before a window opens (exit 2).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from rig.errors import RunFailed, UsageError
+
+
+@dataclass
+class GuiScript:
+    runs_dir: Path = Path("runs")
+    config: str | None = None
+    backend: str | None = None
+    seed: int | None = None
+    pace: str = "realtime"
+    run: str | None = None
+    settings: dict[str, str] = field(default_factory=dict)
+    metadata: dict[str, str] = field(default_factory=dict)
+    open: Path | None = None
+    follow: Path | None = None
+    screenshot: Path | None = None
+    quit_when_done: bool = False
+    quit_after_s: float | None = None
+
+
+def check_script(script: GuiScript) -> None:
+    """Refuse what cannot work, with the command line's words, before Qt starts."""
+    from rig.protocols.registry import protocol
+
+    given = [
+        o
+        for o, v in (("--run", script.run), ("--open", script.open), ("--follow", script.follow))
+        if v
+    ]
+    if len(given) > 1:
+        raise UsageError(f"{' and '.join(given)}: give one of --run, --open, --follow")
+    for path in (script.open, script.follow):
+        if path is not None:
+            from rig.runfile_reader import RunReader
+
+            with RunReader(path):  # RunFileError (a UsageError) says what is wrong with it
+                pass
+    if script.settings and not script.run:
+        raise UsageError("--set needs --run PROTOCOL")
+    if script.quit_when_done and not script.run:
+        raise UsageError("--quit-when-done needs --run PROTOCOL")
+    if script.screenshot is not None and script.screenshot.suffix.lower() != ".png":
+        raise UsageError(f"--screenshot {script.screenshot}: the file name must end in .png")
+    if script.run:
+        definition = protocol(script.run)
+        names = {p.name for p in definition.parameters}
+        for name, value in script.settings.items():
+            if name not in names:
+                raise UsageError(
+                    f"--set {name}: {script.run} has no parameter {name!r} "
+                    f"(it takes {', '.join(sorted(names))})"
+                )
+            definition.parameter(name).parse(value)  # ParameterError, worded as the CLI's
+        from rig.gui.engine_process import RunRequest
+        from rig.gui.window import _check_plan
+
+        options = {
+            "out": str(script.runs_dir),
+            "backend": script.backend,
+            "seed": script.seed,
+            "pace": script.pace,
+            **script.metadata,
+        }
+        _check_plan(RunRequest(script.run, dict(script.settings), options, script.config))
+
+
+def run_window(script: GuiScript) -> int:
+    """Open the window, do what the script says, return the exit code."""
+    check_script(script)
+    if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+        os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")  # no screen: still scriptable
+    from rig.gui.qt import QtCore, QtWidgets
+    from rig.gui.window import RigWindow
+
+    app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(["rig gui"])
+    window = RigWindow(
+        runs_dir=script.runs_dir,
+        config=script.config,
+        backend=script.backend,
+        pace=script.pace,
+        seed=script.seed,
+    )
+    window.show()
+    outcome: dict[str, str] = {}
+
+    def shoot() -> None:
+        if script.screenshot is not None:
+            print(f"screenshot: {window.screenshot(script.screenshot)}")
+
+    if script.run:
+        window.panel.select(script.run)
+        for name, value in script.settings.items():
+            window.panel.form.set_value(name, value)
+        for name, widget in (
+            ("sample_name", window.panel.sample_name),
+            ("operator", window.panel.operator),
+            ("note", window.panel.note),
+        ):
+            widget.setText(script.metadata.get(name, ""))
+
+        def ended(status: str) -> None:
+            outcome["status"] = status
+            outcome["error"] = window.data.error
+            shoot()
+            if script.quit_when_done:
+                window.close()
+
+        window.run_ended.connect(ended)
+        QtCore.QTimer.singleShot(0, window.start_run)
+    elif script.open is not None:
+        window.open_file(script.open)
+        if script.screenshot is not None:
+            QtCore.QTimer.singleShot(300, lambda: (shoot(), window.close()))
+    elif script.follow is not None:
+        window.follow_file(script.follow)
+    if script.quit_after_s is not None:
+        QtCore.QTimer.singleShot(int(script.quit_after_s * 1000), lambda: (shoot(), window.close()))
+    app.exec()
+    if script.run and outcome.get("status") not in (None, "complete"):
+        raise RunFailed(f"{outcome.get('error')} (status {outcome['status']})")
+    return 0

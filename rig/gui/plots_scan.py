@@ -1,0 +1,132 @@
+"""The plots of a grating scan: the current line's profile, and the raster image."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from rig.gui.plots_sweep import plain_axes
+from rig.gui.qt import QtCore, pg
+from rig.gui.run_data import RunData, ScanProfile
+
+PASS_PENS = (pg.mkPen("#1f5fbf", width=1.2), pg.mkPen("#c0392b", width=1.2))
+LOSS_BRUSH = pg.mkBrush(255, 165, 0, 90)
+
+
+def contact_loss_x_um(line: ScanProfile) -> list[tuple[float, float]]:
+    """Stage-x ranges (µm) where the detector of rig/analysis saw the tip off the surface."""
+    from rig.analysis import detect_contact_loss
+
+    try:
+        report = detect_contact_loss(line.time_s, line.x_um * 1e-6, line.height_nm * 1e-9)
+    except ValueError:  # too short, or no grating in the line (glass): nothing to shade
+        return []
+    x = line.x_um
+    return [
+        (float(x[i.start_index]), float(x[max(i.start_index, i.stop_index - 1)]))
+        for i in report.intervals
+    ]
+
+
+class LineProfilePlot:
+    """Height against stage x for the latest line of each pass (without air, with air),
+    overlaid; intervals where the tip lost contact are shaded."""
+
+    def __init__(self) -> None:
+        self.widget = pg.PlotWidget(title="Current line")
+        item = self.widget.getPlotItem()
+        item.setLabel("left", "height (nm)")
+        item.setLabel("bottom", "stage x (µm)")
+        item.showGrid(x=True, y=True, alpha=0.25)
+        plain_axes(item)
+        item.addLegend(offset=(10, 10))
+        self.item = item
+        self.curves: dict[int, pg.PlotDataItem] = {}
+        self.regions: list[pg.LinearRegionItem] = []
+        self._shaded_key = None
+        self.loss_intervals: list[tuple[float, float]] = []
+
+    def show(self, data: RunData) -> None:
+        for index, line in sorted(data.lines.items()):
+            curve = self.curves.get(index)
+            if curve is None:
+                label = "without air" if index == 0 else "with air"
+                curve = self.item.plot(name=label, pen=PASS_PENS[index % 2])
+                curve.setDownsampling(auto=True, method="peak")
+                self.curves[index] = curve
+            curve.setData(line.x_um, line.height_nm)
+        if data.lines:
+            latest = data.lines[max(data.lines)]
+            key = (latest.pass_index, latest.line_index, latest.retrace, latest.x_um.size)
+            if key != self._shaded_key:  # the detector fits a grating: once per new line
+                self._shaded_key = key
+                self._shade(contact_loss_x_um(latest))
+                self.item.setTitle(
+                    f"Line {latest.line_index + 1}, pass {latest.pass_index}"
+                    f" — contact lost in {len(self.loss_intervals)} interval(s) (shaded)"
+                )
+
+    def _shade(self, intervals: list[tuple[float, float]]) -> None:
+        for region in self.regions:
+            self.item.removeItem(region)
+        self.regions = []
+        self.loss_intervals = intervals
+        for start, stop in intervals:
+            region = pg.LinearRegionItem((start, stop), movable=False, brush=LOSS_BRUSH)
+            region.setZValue(-10)
+            self.item.addItem(region)
+            self.regions.append(region)
+
+
+class RasterImage:
+    """The scan image growing line by line, at its true aspect ratio, colour bar in nm."""
+
+    def __init__(self) -> None:
+        self.widget = pg.GraphicsLayoutWidget()
+        self.plot = self.widget.addPlot(title="Raster image")
+        self.plot.setLabel("left", "stage y (µm)")
+        self.plot.setLabel("bottom", "stage x (µm)")
+        plain_axes(self.plot)
+        self.plot.setAspectLocked(True)  # one µm is as long along X as along Y
+        self.image = pg.ImageItem()
+        self.plot.addItem(self.image)
+        self.colour_bar = pg.ColorBarItem(
+            values=(0, 1), colorMap=pg.colormap.get("viridis"), label="height (nm)"
+        )
+        self.colour_bar.setImageItem(self.image, insert_in=self.plot)
+        self.shown_name = ""
+
+    def show(self, data: RunData) -> None:
+        name, image = _latest_image(data.images)
+        if image is None:
+            return
+        values = image["image_nm"]
+        finite = values[np.isfinite(values)]
+        if not finite.size:
+            return
+        x, y = image["x_um"], image["y_um"]
+        dx = float(x[1] - x[0]) if x.size > 1 else 1.0
+        dy = float(y[1] - y[0]) if y.size > 1 else dx
+        dy = dy if dy > 0 else dx  # one line, or lines on the same y: show pixels square
+        self.image.setImage(values, autoLevels=False)
+        low, high = float(finite.min()), float(finite.max())
+        self.colour_bar.setLevels((low, high if high > low else low + 1.0))
+        self.image.setRect(
+            QtCore.QRectF(x[0] - dx / 2, y[0] - dy / 2, dx * values.shape[1], dy * values.shape[0])
+        )
+        pressure = image.get("effective_pressure_pa", 0.0)
+        air = f"{pressure:g} Pa air" if pressure and math.isfinite(pressure) else "no air"
+        rows = int(np.isfinite(values).any(axis=1).sum())
+        self.plot.setTitle(f"Raster image, {name} ({air}), {rows}/{values.shape[0]} lines")
+        self.shown_name = name
+
+
+def _latest_image(images: dict[str, dict]) -> tuple[str, dict | None]:
+    """The last pass with any scanned line (the with-air pass once it has begun)."""
+    for name in sorted(images, reverse=True):
+        if "retrace" in name:
+            continue
+        if np.isfinite(images[name]["image_nm"]).any():
+            return name, images[name]
+    return "", None

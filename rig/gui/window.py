@@ -1,0 +1,395 @@
+"""The operator console: run panel, live plots, status bar, catalogue.
+
+The window is a client of the engine. A run goes on in a child process
+(rig/gui/engine_process.py, ADR 0008); the window drains its events on a timer and
+redraws what changed, and follows the run file for what events do not carry (the raw
+streams, the scan images). An opened file, or one another process is writing
+(`--follow`), is shown from the file alone, read-only.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+from rig.engine.events import Event
+from rig.errors import UsageError
+from rig.gui.catalogue_view import CatalogueView
+from rig.gui.engine_process import Ended, EngineHealth, EngineProcess, Refused, RunRequest
+from rig.gui.plots_scan import LineProfilePlot, RasterImage
+from rig.gui.plots_sweep import DisplacementPlot, RawPlot, TracePlot
+from rig.gui.qt import QtCore, QtGui, QtWidgets
+from rig.gui.run_data import RunData
+from rig.gui.run_panel import RunPanel
+from rig.gui.status_bar import RunStatusBar
+
+UI_PERIOD_MS = 40
+"""Events drained and plots redrawn at up to 25 frames per second."""
+FILE_PERIOD_MS = 500
+"""The run file is re-read twice a second (the writer flushes every 0.25 s)."""
+STOP_WAIT_S = 30.0
+"""How long closing the window waits for a stopped run's shutdown before giving up."""
+
+
+class _PaintCounter(QtCore.QObject):
+    """Counts the frames the trace plot actually painted (for bench/bench_gui.py)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.frames = 0
+
+    def eventFilter(self, obj, event) -> bool:  # noqa: N802 - Qt's name
+        if event.type() == QtCore.QEvent.Type.Paint:
+            self.frames += 1
+        return False
+
+
+class RigWindow(QtWidgets.QMainWindow):
+    run_ended = QtCore.Signal(str)
+    """Emitted with the final status once a run started here has ended."""
+
+    def __init__(
+        self,
+        *,
+        runs_dir: str | Path = "runs",
+        config: str | None = None,
+        backend: str | None = None,
+        pace: str = "realtime",
+        seed: int | None = None,
+    ) -> None:
+        super().__init__()
+        self.setWindowTitle("rig — AFM air-stream rig")
+        self.runs_dir = Path(runs_dir)
+        self.config_path = config
+        self.backend = backend
+        self.pace = pace
+        self.seed = seed
+        self.mode = "idle"
+        self.data = RunData()
+        self.engine: EngineProcess | None = None
+        self.reader = None
+        self._drawn_revision = -1
+        self.confirm_stop = self._ask_stop
+        """Asked when the window is closed during a run; tests replace it."""
+
+        self.panel = RunPanel()
+        self.panel.start_requested.connect(self.start_run)
+        self.panel.pause_toggled.connect(self.toggle_pause)
+        self.panel.stop_requested.connect(self.stop_run)
+        self.panel.setMaximumWidth(330)
+
+        self.trace = TracePlot()
+        self.displacement = DisplacementPlot()
+        self.raw = RawPlot()
+        self.line = LineProfilePlot()
+        self.image = RasterImage()
+        self.log = QtWidgets.QListWidget()
+        self.plots = QtWidgets.QWidget()
+        grid = QtWidgets.QGridLayout(self.plots)
+        grid.addWidget(self.trace.widget, 0, 0)
+        grid.addWidget(self.displacement.widget, 0, 1)
+        grid.addWidget(self.line.widget, 0, 1)
+        grid.addWidget(self.raw.widget, 1, 0)
+        grid.addWidget(self.log, 1, 1)
+        grid.addWidget(self.image.widget, 1, 1)
+        self._show_kind(scan=False)
+
+        self.catalogue = CatalogueView(self.runs_dir, self.open_file)
+        self.tabs = QtWidgets.QTabWidget()
+        self.tabs.addTab(self.plots, "Live")
+        self.tabs.addTab(self.catalogue, "Catalogue")
+        self.tabs.currentChanged.connect(
+            lambda i: self.catalogue.refresh() if self.tabs.widget(i) is self.catalogue else None
+        )
+        splitter = QtWidgets.QSplitter()
+        splitter.addWidget(self.panel)
+        splitter.addWidget(self.tabs)
+        splitter.setStretchFactor(1, 1)
+        self.setCentralWidget(splitter)
+        self.status = RunStatusBar(self.statusBar())
+
+        self.paint_counter = _PaintCounter()
+        self.trace.widget.viewport().installEventFilter(self.paint_counter)
+        self.ui_timer = QtCore.QTimer(self)
+        self.ui_timer.timeout.connect(self._tick)
+        self.ui_timer.start(UI_PERIOD_MS)
+        self.file_timer = QtCore.QTimer(self)
+        self.file_timer.timeout.connect(self._read_file)
+        self.file_timer.start(FILE_PERIOD_MS)
+        self._shortcuts()
+        self.resize(1500, 920)
+        self._redraw()
+
+    # -- keyboard ----------------------------------------------------------------------
+    def _shortcuts(self) -> None:
+        for keys, action in (
+            ("Ctrl+R", self.start_run),
+            ("Ctrl+P", self.toggle_pause),
+            ("Ctrl+.", self.stop_run),
+            ("Ctrl+O", self._open_dialog),
+            ("Ctrl+1", lambda: self.tabs.setCurrentIndex(0)),
+            ("Ctrl+2", lambda: self.tabs.setCurrentIndex(1)),
+            ("F5", self.catalogue.refresh),
+            ("Ctrl+Q", self.close),
+        ):
+            QtGui.QShortcut(QtGui.QKeySequence(keys), self, action)
+
+    def _show_kind(self, scan: bool) -> None:
+        self.displacement.widget.setVisible(not scan)
+        self.log.setVisible(not scan)
+        self.line.widget.setVisible(scan)
+        self.image.widget.setVisible(scan)
+
+    # -- a run started here ------------------------------------------------------------
+    @property
+    def running(self) -> bool:
+        return self.engine is not None and not self.engine.finished
+
+    def start_run(self) -> bool:
+        """Check the form and the whole plan, then start the run in a child process."""
+        if self.running:
+            return False
+        form = self.panel.form
+        if not form.validate():
+            return False
+        options = {
+            "out": str(self.runs_dir),
+            "backend": self.backend,
+            "seed": self.seed,
+            "pace": self.pace,
+            **self.panel.metadata(),
+        }
+        request = RunRequest(self.panel.protocol_name, form.values(), options, self.config_path)
+        try:
+            _check_plan(request)
+        except UsageError as exc:
+            form.show_problem(_usage_text(exc))
+            return False
+        self._reset(mode="live")
+        self.data.health.paced = self.pace == "realtime"
+        self.data.health.watchdog_timeout_s = _watchdog_timeout_s(self.config_path)
+        self.data.protocol = request.protocol
+        self._show_kind(self.data.is_scan)
+        self.engine = EngineProcess(request)
+        self.panel.set_running(True)
+        self.panel.message.setText(f"starting {request.protocol} …")
+        return True
+
+    def toggle_pause(self) -> None:
+        if not self.running:
+            return
+        if self.data.paused or self.panel.pause_button.text() == "Resume":
+            self.engine.resume()
+            self.panel.set_running(True, paused=False)
+        else:
+            self.engine.pause()
+            self.panel.set_running(True, paused=True)
+
+    def stop_run(self) -> None:
+        if self.running:
+            self.engine.stop()
+            self.panel.message.setText("stopping: the shutdown switches the pump off …")
+
+    def _tick(self) -> None:
+        if self.engine is not None:
+            self._take(self.engine.poll())
+            if self.engine.died_silently() and self.mode == "live":
+                self.data.status = "failed"
+                self.data.error = f"the run's process ended with code {self.engine.exitcode}"
+                self._finish("failed")
+        if self.data.revision != self._drawn_revision:
+            self._redraw()
+
+    def _take(self, items: list) -> None:
+        for item in items:
+            if isinstance(item, Event):
+                self.data.apply(item)
+                if item.kind != "block":
+                    self.log.addItem(item.message)
+                if item.kind == "run-started":
+                    self.panel.message.setText(f"writing {item.path}")
+            elif isinstance(item, EngineHealth):
+                self.data.events_dropped = item.events_dropped
+                self.data.revision += 1
+            elif isinstance(item, Refused):
+                self.panel.form.show_problem(item.message)
+                self.data.status, self.data.error = "refused", item.message
+                self._finish("refused")
+            elif isinstance(item, Ended):
+                self.data.status, self.data.error = item.status, item.error
+                self._read_file(final=True)
+                self._finish(item.status)
+        if len(items) and self.log.count() > 500:
+            for _ in range(self.log.count() - 500):
+                self.log.takeItem(0)
+
+    def _finish(self, status: str) -> None:
+        self.panel.set_running(False)
+        self.panel.message.setText(
+            f"run {status}" + (f": {self.data.error}" if self.data.error else "")
+        )
+        self.data.revision += 1
+        self.mode = "ended"
+        self._redraw()
+        self.run_ended.emit(status)
+
+    # -- files -------------------------------------------------------------------------
+    def open_file(self, path: Path) -> None:
+        """Show a finished (or any) run file's plots from the file alone."""
+        from rig.runfile_reader import RunReader
+
+        if self.running:
+            self.panel.message.setText("a run is going on: stop it before opening another")
+            return
+        self._reset(mode="file")
+        self.reader = RunReader(path)
+        self._load_all()
+        self.tabs.setCurrentIndex(0)
+
+    def follow_file(self, path: Path) -> None:
+        """Watch a run another process is writing (SWMR, read-only), as it grows."""
+        from rig.runfile_reader import RunReader
+
+        self._reset(mode="follow")
+        self.reader = RunReader(path, follow=True)
+        self._load_all()
+
+    def _load_all(self) -> None:
+        self.data.load_file(self.reader)
+        self._log_file_events()
+        self._show_kind(self.data.is_scan)
+        self.setWindowTitle(f"rig — {self.data.path}")
+        self._redraw()
+
+    def _log_file_events(self) -> None:
+        """The file's own account: who ran what on which sample, and its event log."""
+        self.log.clear()
+        r = self.reader
+        self.log.addItem(
+            f"{r.protocol}: sample {r.attr('sample_name', '') or '–'}, "
+            f"operator {r.attr('operator', '') or '–'}, note {r.attr('note', '') or '–'}"
+        )
+        for event in r.events:
+            t = event.get("time_s", math.nan)
+            when = f"t = {t:7.2f} s  " if math.isfinite(t) else ""
+            self.log.addItem(f"{when}{event.get('message', '')}")
+
+    def _read_file(self, final: bool = False) -> None:
+        """Live: the raw streams and images from the file being written. Follow: all."""
+        from rig.runfile_reader import RunFileError, RunReader
+
+        try:
+            if self.mode == "follow" and self.reader is not None:
+                self.reader.refresh()
+                self.data.load_file(self.reader)
+                if self.log.count() != len(self.reader.events) + 1:
+                    self._log_file_events()
+            elif self.mode in ("live", "ended") and self.data.path:
+                if self.reader is None:
+                    self.reader = RunReader(self.data.path, follow=True)
+                elif self.mode == "live" or final:
+                    self.reader.refresh()
+                else:
+                    return
+                self.data.load_raw(self.reader)
+                if self.data.is_scan:
+                    self.data.load_images(self.reader)
+        except (RunFileError, OSError, KeyError) as exc:  # caught mid-write: next time
+            self.panel.message.setText(f"reading the run file: {exc}")
+
+    def _open_dialog(self) -> None:
+        name, _ = QtWidgets.QFileDialog.getOpenFileName(
+            self, "Open a run file", str(self.runs_dir), "Run files (*.h5 *.hdf5 *.nxs)"
+        )
+        if name:
+            self.open_file(Path(name))
+
+    def _reset(self, mode: str) -> None:
+        if self.reader is not None:
+            self.reader.close()
+            self.reader = None
+        if self.engine is not None and not self.running:
+            self.engine.close()
+            self.engine = None
+        self.mode = mode
+        self.data = RunData()
+        self.log.clear()
+        self.line._shaded_key = None
+        self._drawn_revision = -1
+
+    # -- drawing -----------------------------------------------------------------------
+    def _redraw(self) -> None:
+        self._drawn_revision = self.data.revision
+        self.trace.show(self.data)
+        if self.data.is_scan:
+            self.line.show(self.data)
+            self.image.show(self.data)
+        else:
+            self.displacement.show(self.data)
+        self.raw.show(self.data)
+        self.status.show(self.data, self.mode)
+
+    def screenshot(self, path: str | Path) -> Path:
+        """The whole window as a PNG (after a redraw of what is pending)."""
+        self._redraw()
+        QtWidgets.QApplication.processEvents()
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if not self.grab().save(str(path)):
+            raise OSError(f"could not write the screenshot {path}")
+        return path
+
+    # -- closing -----------------------------------------------------------------------
+    def _ask_stop(self) -> bool:
+        answer = QtWidgets.QMessageBox.question(
+            self,
+            "A run is going on",
+            "Stop the run and close? The run ends through the normal shutdown (pump off).",
+        )
+        return answer == QtWidgets.QMessageBox.StandardButton.Yes
+
+    def closeEvent(self, event) -> None:  # noqa: N802 - Qt's name
+        if self.running:
+            if not self.confirm_stop():
+                event.ignore()
+                return
+            self.engine.stop()
+            deadline = time.monotonic() + STOP_WAIT_S
+            while self.running and time.monotonic() < deadline:
+                self._take(self.engine.poll())
+                QtWidgets.QApplication.processEvents()
+                time.sleep(0.02)
+        if self.engine is not None:
+            self.engine.join(5.0)
+        if self.reader is not None:
+            self.reader.close()
+        self.ui_timer.stop()
+        self.file_timer.stop()
+        event.accept()
+
+
+def _check_plan(request: RunRequest) -> None:
+    """The whole plan checked here, before a process starts (UsageError as the CLI says)."""
+    from rig.engine.protocol import RunOptions
+    from rig.engine.runner import prepare
+    from rig.protocols.registry import protocol
+
+    prepare(
+        protocol(request.protocol), request.values, RunOptions(**request.options), request.config
+    )
+
+
+def _usage_text(exc: UsageError) -> str:
+    from rig.parameters import ParameterError
+
+    return exc.for_command_line() if isinstance(exc, ParameterError) else str(exc)
+
+
+def _watchdog_timeout_s(config: str | None) -> float:
+    from rig.config import load_config
+
+    try:
+        return float(load_config(config)["safety"]["watchdog_timeout"])
+    except Exception:  # the run itself reports a bad config; health just lacks the margin
+        return math.nan
