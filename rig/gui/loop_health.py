@@ -20,11 +20,13 @@ import math
 from dataclasses import dataclass
 from datetime import datetime
 
-LATE_SLACK_S = 0.05
-"""Five loop periods at 100 Hz. A DAQ buffers seconds of samples, so a late read loses
-nothing; what lateness costs is a late duty update, and 50 ms is short against the
+LATE_SLACK_S = 0.1
+"""Ten loop periods at 100 Hz. A DAQ buffers seconds of samples, so a late read loses
+nothing; what lateness costs is a late duty update, and 0.1 s is short against the
 line's settling after a step (0.2 to 0.4 s in the step table's settling_time_s) and
-40 times inside the simulated rig's 2 s watchdog."""
+20 times inside the simulated rig's 2 s watchdog (5 times inside the hardware
+template's 0.5 s). It is also above what a busy 2-core machine's scheduler alone costs
+a paced loop (up to ~90 ms measured with other test suites running)."""
 
 
 def wall_seconds(iso: str) -> float:
@@ -44,9 +46,8 @@ class LoopHealth:
     """min over blocks of (wall - sample-clock time): the schedule's origin so far."""
     _last_wall_s: float = math.nan
 
-    def add(self, time_s: float, wall_time: str) -> None:
-        """One block summary (its sample-clock time and the wall time it was made)."""
-        wall_s = wall_seconds(wall_time)
+    def add(self, time_s: float, wall_s: float) -> None:
+        """One block: its sample-clock time and the wall time (POSIX s) the loop made it."""
         if math.isfinite(self._last_wall_s):
             self.largest_period_s = max(self.largest_period_s, wall_s - self._last_wall_s)
         self._last_wall_s = wall_s

@@ -25,7 +25,7 @@ from rig.engine.events import (
     StepFinished,
     StepStarted,
 )
-from rig.gui.loop_health import LoopHealth
+from rig.gui.loop_health import LoopHealth, wall_seconds
 
 RAW_WINDOW_S = 1.0
 """The raw-signal plot shows the last second at the full sample rate."""
@@ -49,8 +49,14 @@ class _Growing:
         self.size += 1
 
     def replace(self, columns: dict[str, np.ndarray]) -> None:
-        n = min(len(columns[c]) for c in self.names)
-        self._data = {c: np.asarray(columns[c][:n], dtype=float).copy() for c in self.names}
+        """All rows at once (from a file); a column the file lacks is NaN."""
+        n = min(len(columns[c]) for c in self.names if c in columns)
+        self._data = {
+            c: np.asarray(columns[c][:n], dtype=float).copy()
+            if c in columns
+            else np.full(n, np.nan)
+            for c in self.names
+        }
         if n == 0:
             self._data = {c: np.empty(1024) for c in self.names}
         self.size = n
@@ -89,7 +95,14 @@ class RunData:
     started_wall_s: float = math.nan
     trace: _Growing = field(
         default_factory=lambda: _Growing(
-            ("time_s", "setpoint_kpa", "pressure_kpa", "duty_fraction", "displacement_um")
+            (
+                "time_s",
+                "setpoint_kpa",
+                "pressure_kpa",
+                "duty_fraction",
+                "displacement_um",
+                "wall_s",  # when the loop made the block (live only; NaN from a file)
+            )
         )
     )
     steps: list[dict] = field(default_factory=list)
@@ -116,14 +129,16 @@ class RunData:
         self.revision += 1
         if isinstance(event, BlockSummary):
             self.time_s = event.time_s
+            wall_s = wall_seconds(event.wall_time)
             self.trace.append(
                 event.time_s,
                 event.setpoint_kpa,
                 event.pressure_kpa,
                 event.duty_fraction,
                 event.displacement_um,
+                wall_s,
             )
-            self.health.add(event.time_s, event.wall_time)
+            self.health.add(event.time_s, wall_s)
         elif isinstance(event, RunStarted):
             self.protocol, self.path, self.backend = event.protocol, event.path, event.backend
             self.status = "running"

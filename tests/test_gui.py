@@ -1,0 +1,218 @@
+"""The operator console (`rig gui`) on the real engine, real run files, Qt offscreen.
+
+Each test drives the window as an operator would (fill the form, Start, Pause, Stop,
+open a file) and checks what it shows against the run file the engine wrote.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+
+os.environ["QT_QPA_PLATFORM"] = "offscreen"  # no screen needed; set before Qt starts
+
+import numpy as np
+import pytest
+
+import rig
+from rig.cli import main
+from rig.errors import UsageError
+from tests.conftest import REPO, run_rig
+
+pytest.importorskip("pytestqt")
+
+from rig.gui.app import GuiScript, check_script  # noqa: E402
+from rig.gui.qt import QtCore, QtGui  # noqa: E402
+from rig.gui.window import RigWindow  # noqa: E402
+
+
+@pytest.fixture
+def window(qtbot, tmp_path):
+    def make(pace: str = "fast") -> RigWindow:
+        w = RigWindow(runs_dir=tmp_path / "runs", pace=pace)
+        qtbot.addWidget(w)
+        w.show()
+        w.confirm_stop = lambda: True
+        return w
+
+    return make
+
+
+def fill(w: RigWindow, protocol: str, **values: str) -> None:
+    w.panel.select(protocol)
+    for name, value in values.items():
+        w.panel.form.set_value(name, value)
+
+
+def wait_ended(qtbot, w: RigWindow, timeout_ms: int = 60_000) -> str:
+    with qtbot.waitSignal(w.run_ended, timeout=timeout_ms) as blocker:
+        pass
+    return blocker.args[0]
+
+
+def test_the_form_refuses_a_bad_value_with_the_cli_message(window, tmp_path, capsys):
+    w = window()
+    fill(w, "pressure-sweep", stop="60 kPa")
+    assert main(["sweep", "--stop", "60 kPa", "--out", str(tmp_path / "cli")]) == 2
+    cli_message = capsys.readouterr().err.strip().removeprefix("rig: error: ")
+    assert w.panel.form.errors() == {"stop": cli_message}
+    assert cli_message == "--stop 60 kPa is above the maximum 50 kPa"
+    assert "ffd6d6" in w.panel.form.editors["stop"].styleSheet()  # marked
+    assert cli_message in w.panel.form.message.text()
+    assert w.start_run() is False and w.engine is None  # nothing started
+    w.panel.form.set_value("stop", "4 kPa")
+    assert w.panel.form.errors() == {} and w.panel.form.editors["stop"].styleSheet() == ""
+
+
+def test_start_runs_a_short_sweep_to_complete_and_the_plots_hold_the_file(window, qtbot):
+    w = window("fast")
+    fill(w, "pressure-sweep", stop="2 kPa", dwell="200 ms")
+    w.panel.sample_name.setText("TGZ1")
+    w.panel.note.setText("from the window")
+    qtbot.mouseClick(w.panel.start_button, QtCore.Qt.MouseButton.LeftButton)
+    assert wait_ended(qtbot, w) == "complete"
+    f = rig.open_run(w.data.path)
+    assert f.status == "complete" and f.attr("sample_name") == "TGZ1"
+    assert f.attr("note") == "from the window"
+    # Fig. 7: one point per row of the step table, from the step-finished events
+    p, d = w.displacement.branch_data("rising")
+    assert np.array_equal(p, f.steps["mean_pressure_kpa"])
+    assert np.array_equal(d, f.steps["mean_displacement_um"])
+    # the regulation trace, built from block events, is the file's control log
+    control = f.control
+    x, y = w.trace.pressure.getData()
+    assert np.array_equal(x, control["time_s"])
+    assert np.array_equal(y, control["pressure_kpa"], equal_nan=True)
+    _, duty = w.trace.duty.getData()
+    assert np.allclose(duty, control["duty_fraction"] * 100)
+    # the raw plot: the last second at the full rate, min/max per pixel keeps the extremes
+    rate = f.sample_rate_hz
+    total = f.raw_samples("deflection_signal")
+    raw = f.raw_volts("deflection_signal", total - int(rate), total)
+    _, shown = w.raw.deflection.getData()
+    assert shown.size < raw.size  # reduced for display ...
+    assert shown.max() == raw.max() and shown.min() == raw.min()  # ... no extreme lost
+
+
+def test_pause_resume_and_stop_from_the_buttons(window, qtbot):
+    w = window("realtime")
+    fill(w, "pressure-sweep", start="1 kPa", stop="3 kPa", dwell="5 s")
+    assert w.start_run()
+    qtbot.waitUntil(lambda: w.data.step_index >= 0 and w.data.trace.size > 40, timeout=30_000)
+    qtbot.mouseClick(w.panel.pause_button, QtCore.Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: w.data.paused, timeout=5_000)
+    assert w.panel.pause_button.text() == "Resume"
+    blocks_at_pause, step_at_pause = w.data.trace.size, w.data.step_index
+    qtbot.wait(600)
+    assert w.data.trace.size > blocks_at_pause + 30  # still acquiring and logging
+    assert w.data.step_index == step_at_pause  # ... but the protocol is held
+    qtbot.mouseClick(w.panel.pause_button, QtCore.Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: not w.data.paused, timeout=5_000)
+    qtbot.mouseClick(w.panel.stop_button, QtCore.Qt.MouseButton.LeftButton)
+    assert wait_ended(qtbot, w, 30_000) == "aborted"
+    f = rig.open_run(w.data.path)
+    assert f.status == "aborted" and f.error == "stopped by the operator"
+    assert f.attr("pump_duty_at_close") == 0.0
+    paused = json.loads(f.attr("paused_intervals_json"))
+    assert len(paused) == 1 and paused[0][1] - paused[0][0] >= 0.5  # sample-clock seconds
+    assert not w.running and w.panel.start_button.isEnabled()
+
+
+def test_closing_the_window_during_a_run_asks_then_stops_it(window, qtbot):
+    w = window("realtime")
+    fill(w, "pressure-sweep", stop="3 kPa", dwell="5 s")
+    assert w.start_run()
+    qtbot.waitUntil(lambda: w.data.path != "" and w.data.trace.size > 10, timeout=30_000)
+    asked = []
+    w.confirm_stop = lambda: asked.append(1) or False  # the operator says no
+    w.close()
+    assert asked and w.isVisible() and w.running
+    w.confirm_stop = lambda: asked.append(1) or True  # now yes
+    w.close()
+    assert len(asked) == 2 and not w.isVisible() and not w.running
+    f = rig.open_run(w.data.path)
+    assert f.status == "aborted" and f.attr("pump_duty_at_close") == 0.0
+
+
+def test_the_catalogue_lists_runs_and_opens_one(window, qtbot, tmp_path):
+    done = rig.run("pressure-sweep", stop="2 kPa", dwell="100 ms", out=tmp_path / "runs")
+    handle = rig.start("pressure-sweep", dwell="5 s", out=tmp_path / "runs", pace="fast")
+    assert handle.wait_started(60)
+    handle.stop()
+    stopped = handle.wait(60)
+    w = window()
+    w.tabs.setCurrentWidget(w.catalogue)  # showing the tab reads the folder
+    view = w.catalogue
+    assert view.table.rowCount() == 2
+    statuses = {view.table.item(r, 2).text() for r in range(2)}
+    assert statuses == {"complete", "aborted"}
+    row = next(r for r in range(2) if view.entries[r].path == str(done.path))
+    assert "max" in view.table.item(row, 5).text()  # the key result
+    view.open_row(row)
+    assert w.mode == "file" and w.tabs.currentIndex() == 0
+    p, _ = w.displacement.branch_data("rising")
+    assert np.array_equal(p, rig.open_run(done.path).steps["mean_pressure_kpa"])
+    assert stopped.status == "aborted"
+
+
+def test_follow_mode_sees_a_file_another_process_writes_grow(window, qtbot, tmp_path):
+    out = tmp_path / "followed.h5"
+    env = dict(os.environ, PYTHONPATH=str(REPO), MPLBACKEND="Agg")
+    writer = subprocess.Popen(
+        [sys.executable, "-m", "rig", "sweep", "--stop", "1kPa", "--dwell", "0.5s"]
+        + ["--pace", "realtime", "--out", str(out)],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        w = window()
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:  # until the writer has made the layout
+            try:
+                w.follow_file(out)
+                break
+            except Exception:
+                qtbot.wait(100)
+        assert w.mode == "follow"
+        qtbot.waitUntil(lambda: w.data.trace.size > 0, timeout=10_000)
+        first = w.data.trace.size
+        qtbot.waitUntil(lambda: w.data.trace.size > first + 50, timeout=10_000)  # it grows
+        qtbot.waitUntil(lambda: w.data.status == "complete", timeout=30_000)
+        assert writer.wait(30) == 0
+        f = rig.open_run(out)
+        assert w.data.trace.size == len(f.control["time_s"])  # and ends with all of it
+    finally:
+        writer.kill()
+
+
+def _grey_variance(path) -> float:
+    image = QtGui.QImage(str(path)).convertToFormat(QtGui.QImage.Format.Format_Grayscale8)
+    bits = image.constBits()
+    rows = np.frombuffer(bits, dtype=np.uint8, count=image.sizeInBytes())
+    rows = rows.reshape(image.height(), image.bytesPerLine())[:, : image.width()]
+    return float(rows.var())
+
+
+def test_a_screenshot_of_an_opened_file_is_written_and_not_blank(tmp_path):
+    done = rig.run("pressure-sweep", stop="2 kPa", dwell="100 ms", out=tmp_path)
+    png = tmp_path / "shot.png"
+    result = run_rig("gui", "--open", str(done.path), "--screenshot", str(png), timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert png.stat().st_size > 10_000
+    # a blank or single-colour window has (near) zero variance; plots and text do not
+    assert _grey_variance(png) > 200
+
+
+def test_scripted_bad_input_is_one_line_and_exit_2_without_a_window(tmp_path):
+    bad = run_rig("gui", "--run", "pressure-sweep", "--set", "stop=60kPa", "--runs", str(tmp_path))
+    assert bad.returncode == 2
+    assert bad.stderr.strip() == "rig: error: --stop 60 kPa is above the maximum 50 kPa"
+    with pytest.raises(UsageError, match="no parameter 'speed'"):
+        check_script(GuiScript(run="pressure-sweep", settings={"speed": "3um/s"}))
+    missing = run_rig("gui", "--follow", str(tmp_path / "none.h5"), "--quit-after", "1s")
+    assert missing.returncode == 2 and "is not a file" in missing.stderr
+    assert not list(tmp_path.glob("*.h5"))
