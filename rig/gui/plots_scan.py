@@ -96,8 +96,12 @@ class RasterImage:
         )
         self.colour_bar.setImageItem(self.image, insert_in=self.plot)
         self.shown_name = ""
+        self._shown = None
 
     def show(self, data: RunData) -> None:
+        if data.images is self._shown:
+            return  # images come with each read of the file, twice a second
+        self._shown = data.images
         name, image = _latest_image(data.images)
         if image is None:
             return

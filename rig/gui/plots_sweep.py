@@ -91,6 +91,7 @@ class DisplacementPlot:
         self.ramp = item.plot(pen=pg.mkPen("#aaaaaa", width=1))
         self.legend = item.legend
         self._named: set[str] = set()
+        self._shown: tuple = ()
 
     def _name(self, key: str, curve) -> None:
         """Legend entries only for what is drawn (a plain sweep has no falling branch)."""
@@ -99,6 +100,14 @@ class DisplacementPlot:
             self._named.add(key)
 
     def show(self, data: RunData) -> None:
+        # steps come a few per second at most: redraw only when there is a new one (the
+        # objects are held here, so "is" cannot be fooled by a recycled id)
+        ramp = data.protocol == "pressure-ramp"
+        key = (data.steps, len(data.steps), data.bins, data.trace.size if ramp else 0)
+        old = self._shown
+        if old and old[0] is key[0] and old[1] == key[1] and old[2] is key[2] and old[3] == key[3]:
+            return
+        self._shown = key
         rows = data.steps
         table = _columns(rows) if rows else data.bins
         p = np.asarray(table.get("mean_pressure_kpa", []), dtype=float)
@@ -149,11 +158,12 @@ class RawPlot:
             plain_axes(plot)
         self.deflection = self.deflection_plot.plot(pen=pg.mkPen("#27ae60", width=1))
         self.pressure = self.pressure_plot.plot(pen=pg.mkPen("#1f5fbf", width=1))
-        self.shown_revision = -1
+        self._shown = None
 
     def show(self, data: RunData) -> None:
-        if not data.raw_volts:
-            return
+        if not data.raw_volts or data.raw_time_s is self._shown:
+            return  # new raw data comes with each read of the file, twice a second
+        self._shown = data.raw_time_s
         pixels = max(100, int(self.deflection_plot.vb.width()))
         t = data.raw_time_s
         for name, curve in (

@@ -24,24 +24,27 @@ from rig.gui.run_data import RunData
 from rig.gui.run_panel import RunPanel
 from rig.gui.status_bar import RunStatusBar
 
-UI_PERIOD_MS = 40
-"""Events drained and plots redrawn at up to 25 frames per second."""
+UI_PERIOD_MS = 33
+"""Events drained and plots redrawn at up to 30 frames per second."""
 FILE_PERIOD_MS = 500
 """The run file is re-read twice a second (the writer flushes every 0.25 s)."""
 STOP_WAIT_S = 30.0
 """How long closing the window waits for a stopped run's shutdown before giving up."""
 
 
-class _PaintCounter(QtCore.QObject):
-    """Counts the frames the trace plot actually painted (for bench/bench_gui.py)."""
+class _FrameCounter(QtCore.QObject):
+    """Counts frames: paints of the regulation plot that showed newly drawn data (a
+    repaint of the same picture, or a second paint of one redraw, is not a frame)."""
 
     def __init__(self) -> None:
         super().__init__()
         self.frames = 0
+        self.pending = False
 
     def eventFilter(self, obj, event) -> bool:  # noqa: N802 - Qt's name
-        if event.type() == QtCore.QEvent.Type.Paint:
+        if event.type() == QtCore.QEvent.Type.Paint and self.pending:
             self.frames += 1
+            self.pending = False
         return False
 
 
@@ -109,8 +112,8 @@ class RigWindow(QtWidgets.QMainWindow):
         self.setCentralWidget(splitter)
         self.status = RunStatusBar(self.statusBar())
 
-        self.paint_counter = _PaintCounter()
-        self.trace.widget.viewport().installEventFilter(self.paint_counter)
+        self.frame_counter = _FrameCounter()
+        self.trace.widget.viewport().installEventFilter(self.frame_counter)
         self.ui_timer = QtCore.QTimer(self)
         self.ui_timer.timeout.connect(self._tick)
         self.ui_timer.start(UI_PERIOD_MS)
@@ -329,6 +332,7 @@ class RigWindow(QtWidgets.QMainWindow):
             self.displacement.show(self.data)
         self.raw.show(self.data)
         self.status.show(self.data, self.mode)
+        self.frame_counter.pending = True
 
     def screenshot(self, path: str | Path) -> Path:
         """The whole window as a PNG (after a redraw of what is pending)."""
