@@ -97,10 +97,12 @@ def run_window(script: GuiScript) -> int:
     )
     window.show()
     outcome: dict[str, str] = {}
+    shots: list[Path] = []
 
     def shoot() -> None:
-        if script.screenshot is not None:
-            print(f"screenshot: {window.screenshot(script.screenshot)}")
+        if script.screenshot is not None and not shots:  # one picture: the first asked for
+            shots.append(window.screenshot(script.screenshot))
+            print(f"screenshot: {shots[0]}")
 
     if script.run:
         window.panel.select(script.run)
@@ -129,6 +131,7 @@ def run_window(script: GuiScript) -> int:
     elif script.follow is not None:
         window.follow_file(script.follow)
     if script.quit_after_s is not None:
+        window.confirm_stop = lambda: True  # asked for by the script: stop without asking
         QtCore.QTimer.singleShot(int(script.quit_after_s * 1000), lambda: (shoot(), window.close()))
     app.exec()
     if script.run and outcome.get("status") not in (None, "complete"):

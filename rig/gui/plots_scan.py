@@ -11,7 +11,7 @@ from rig.gui.qt import QtCore, pg
 from rig.gui.run_data import RunData, ScanProfile
 
 PASS_PENS = (pg.mkPen("#1f5fbf", width=1.2), pg.mkPen("#c0392b", width=1.2))
-LOSS_BRUSH = pg.mkBrush(255, 165, 0, 90)
+LOSS_BRUSHES = (pg.mkBrush(31, 95, 191, 60), pg.mkBrush(192, 57, 43, 60))
 
 
 def contact_loss_x_um(line: ScanProfile) -> list[tuple[float, float]]:
@@ -31,7 +31,7 @@ def contact_loss_x_um(line: ScanProfile) -> list[tuple[float, float]]:
 
 class LineProfilePlot:
     """Height against stage x for the latest line of each pass (without air, with air),
-    overlaid; intervals where the tip lost contact are shaded."""
+    overlaid; where the tip lost contact is shaded in its pass's colour."""
 
     def __init__(self) -> None:
         self.widget = pg.PlotWidget(title="Current line")
@@ -43,9 +43,15 @@ class LineProfilePlot:
         item.addLegend(offset=(10, 10))
         self.item = item
         self.curves: dict[int, pg.PlotDataItem] = {}
-        self.regions: list[pg.LinearRegionItem] = []
-        self._shaded_key = None
-        self.loss_intervals: list[tuple[float, float]] = []
+        self.regions: dict[int, list[pg.LinearRegionItem]] = {}
+        self._shaded: dict[int, tuple] = {}
+        self.loss_intervals: dict[int, list[tuple[float, float]]] = {}
+        """Per pass: the stage-x ranges (µm) shaded for its latest line."""
+
+    def reset(self) -> None:
+        for index in list(self.regions):
+            self._shade(index, [])
+        self._shaded = {}
 
     def show(self, data: RunData) -> None:
         for index, line in sorted(data.lines.items()):
@@ -56,27 +62,29 @@ class LineProfilePlot:
                 curve.setDownsampling(auto=True, method="peak")
                 self.curves[index] = curve
             curve.setData(line.x_um, line.height_nm)
+            key = (line.line_index, line.retrace, line.x_um.size)
+            if self._shaded.get(index) != key:  # the detector fits a grating: once a line
+                self._shaded[index] = key
+                self._shade(index, contact_loss_x_um(line))
         if data.lines:
             latest = data.lines[max(data.lines)]
-            key = (latest.pass_index, latest.line_index, latest.retrace, latest.x_um.size)
-            if key != self._shaded_key:  # the detector fits a grating: once per new line
-                self._shaded_key = key
-                self._shade(contact_loss_x_um(latest))
-                self.item.setTitle(
-                    f"Line {latest.line_index + 1}, pass {latest.pass_index}"
-                    f" — contact lost in {len(self.loss_intervals)} interval(s) (shaded)"
-                )
+            counts = ", ".join(
+                f"{'with' if i else 'without'} air {len(v)}"
+                for i, v in sorted(self.loss_intervals.items())
+            )
+            self.item.setTitle(f"Line {latest.line_index + 1}, contact-loss intervals: {counts}")
 
-    def _shade(self, intervals: list[tuple[float, float]]) -> None:
-        for region in self.regions:
+    def _shade(self, index: int, intervals: list[tuple[float, float]]) -> None:
+        for region in self.regions.get(index, []):
             self.item.removeItem(region)
-        self.regions = []
-        self.loss_intervals = intervals
+        self.loss_intervals[index] = intervals
+        brush = LOSS_BRUSHES[index % 2]
+        self.regions[index] = []
         for start, stop in intervals:
-            region = pg.LinearRegionItem((start, stop), movable=False, brush=LOSS_BRUSH)
+            region = pg.LinearRegionItem((start, stop), movable=False, brush=brush)
             region.setZValue(-10)
             self.item.addItem(region)
-            self.regions.append(region)
+            self.regions[index].append(region)
 
 
 class RasterImage:

@@ -226,6 +226,8 @@ class RigWindow(QtWidgets.QMainWindow):
         if len(items) and self.log.count() > 500:
             for _ in range(self.log.count() - 500):
                 self.log.takeItem(0)
+        if any(isinstance(i, Event) and i.kind != "block" for i in items):
+            self.log.scrollToBottom()
 
     def _finish(self, status: str) -> None:
         self.panel.set_running(False)
@@ -318,7 +320,7 @@ class RigWindow(QtWidgets.QMainWindow):
         self.mode = mode
         self.data = RunData()
         self.log.clear()
-        self.line._shaded_key = None
+        self.line.reset()
         self._drawn_revision = -1
 
     # -- drawing -----------------------------------------------------------------------
