@@ -216,3 +216,49 @@ def test_scripted_bad_input_is_one_line_and_exit_2_without_a_window(tmp_path):
     missing = run_rig("gui", "--follow", str(tmp_path / "none.h5"), "--quit-after", "1s")
     assert missing.returncode == 2 and "is not a file" in missing.stderr
     assert not list(tmp_path.glob("*.h5"))
+
+
+def test_an_opened_scan_shows_its_lines_its_image_and_where_contact_was_lost(window, tmp_path):
+    # 5.6 mm/s: fast enough that the stiff lever loses contact after some edges
+    done = rig.run(
+        "grating-scan",
+        lines=1,
+        length="20um",
+        speed="5600um/s",
+        compare_air="300Pa",
+        out=tmp_path,
+        pace="fast",
+    )
+    w = window()
+    w.open_file(done.path)
+    f = rig.open_run(done.path)
+    assert w.line.widget.isVisible() and w.image.widget.isVisible()
+    analysis = f.analysis["passes"]
+    for line in f.scan_lines():  # one line per pass: without air, then with air
+        x, y = w.line.curves[line.pass_index].getData()
+        assert np.array_equal(x, line.x_um) and np.array_equal(y, line.height_nm)
+        # the shading is the rig/analysis detector's verdict, as the scan's own analysis
+        expected = analysis[line.pass_index]["first_line"]["contact_loss_intervals"]
+        assert len(w.line.loss_intervals[line.pass_index]) == expected
+    assert sum(len(v) for v in w.line.loss_intervals.values()) > 0  # there is something
+    image = f.images()["pass1"]
+    assert np.array_equal(w.image.image.image, image["image_nm"], equal_nan=True)
+    # true aspect ratio: the image spans the scanned length in µm, with locked axes
+    rect = w.image.image.mapRectToParent(w.image.image.boundingRect())
+    dx = image["x_um"][1] - image["x_um"][0]
+    assert rect.width() == pytest.approx(dx * image["x_um"].size, rel=1e-6)
+    assert w.image.plot.getViewBox().state["aspectLocked"]
+    assert w.image.colour_bar.levels() == pytest.approx(
+        (np.nanmin(image["image_nm"]), np.nanmax(image["image_nm"]))
+    )
+
+
+def test_follow_then_quit_after_from_the_command_line(tmp_path):
+    done = rig.run("pressure-sweep", stop="1 kPa", dwell="100 ms", out=tmp_path)
+    png = tmp_path / "followed.png"
+    start = time.monotonic()
+    result = run_rig(
+        "gui", "--follow", str(done.path), "--quit-after", "1s", "--screenshot", str(png)
+    )
+    assert result.returncode == 0, result.stderr
+    assert time.monotonic() - start < 30 and png.exists()

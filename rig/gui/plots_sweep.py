@@ -129,6 +129,9 @@ class DisplacementPlot:
             self.ramp.setData(data.trace["pressure_kpa"], data.trace["displacement_um"])
         else:
             self.ramp.setData([], [])
+            if "blocks (ramp)" in self._named:  # the bins have come: they replace it
+                self.legend.removeItem(self.ramp)
+                self._named.discard("blocks (ramp)")
 
     def branch_data(self, branch: str) -> tuple[np.ndarray, np.ndarray]:
         """The points drawn for a branch (for tests and the docs)."""

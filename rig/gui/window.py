@@ -300,6 +300,10 @@ class RigWindow(QtWidgets.QMainWindow):
                 self.data.load_raw(self.reader)
                 if self.data.is_scan:
                     self.data.load_images(self.reader)
+                if self.data.protocol == "pressure-ramp":  # its binned table: in the file
+                    bins = self.reader.bins
+                    if bins and len(next(iter(bins.values()))):
+                        self.data.bins = bins
         except (RunFileError, OSError, KeyError) as exc:  # caught mid-write: next time
             self.panel.message.setText(f"reading the run file: {exc}")
 
