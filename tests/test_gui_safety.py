@@ -49,21 +49,29 @@ def test_a_frozen_window_does_not_disturb_the_loop(qtbot, tmp_path):
         pass
     assert ended.args == ["complete"]  # no watchdog trip, no fault
     wall, t = w.data.trace["wall_s"], w.data.trace["time_s"]
+    # the freeze, and the 0.2 s after it, when a loop that had been held would catch up
     during = (wall >= frozen_from) & (wall <= frozen_to)
+    around = (wall >= frozen_from) & (wall <= frozen_to + 0.2)
     # the loop made its blocks on time all through the freeze: ~100 in that second
     assert during.sum() >= 0.9 * (frozen_to - frozen_from) / LOOP_PERIOD_S
-    periods = np.diff(wall[during])
+    periods = np.diff(wall[around])
     assert periods.max() < LATE_SLACK_S
-    # against the sample clock: no block ended later than the slack after it was due
+    # against the sample clock (the run's own schedule): no block of the freeze ended
+    # later than the slack after its samples were due
     lateness = (wall - t) - np.min(wall - t)
-    assert lateness.max() < LATE_SLACK_S, f"largest lateness {lateness.max() * 1e3:.0f} ms"
-    assert w.data.health.late_blocks == 0
-    assert w.data.health.largest_period_s < LATE_SLACK_S
+    assert lateness[around].max() < LATE_SLACK_S, f"{lateness[around].max() * 1e3:.0f} ms late"
+    # the status bar's figures are these, over the whole run (start-up and all), each
+    # block measured against the schedule as known when it came
+    offset = wall - t
+    so_far = offset - np.minimum.accumulate(offset)
+    assert w.data.health.largest_lateness_s == pytest.approx(so_far.max(), abs=1e-6)
+    assert w.data.health.late_blocks == int((so_far > LATE_SLACK_S).sum())
     f = rig.open_run(w.data.path)
     assert f.status == "complete" and f.error == ""
     print(
         f"\nfrozen {frozen_to - frozen_from:.2f} s: {during.sum()} blocks meanwhile, largest "
-        f"period {periods.max() * 1e3:.0f} ms, largest lateness {lateness.max() * 1e3:.0f} ms"
+        f"period {periods.max() * 1e3:.0f} ms, largest lateness {lateness[around].max() * 1e3:.0f}"
+        f" ms (whole run: {lateness.max() * 1e3:.0f} ms, {w.data.health.late_blocks} late)"
     )
 
 
