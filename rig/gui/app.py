@@ -66,8 +66,7 @@ def check_script(script: GuiScript) -> None:
                     f"(it takes {', '.join(sorted(names))})"
                 )
             definition.parameter(name).parse(value)  # ParameterError, worded as the CLI's
-        from rig.gui.engine_process import RunRequest
-        from rig.gui.window import _check_plan
+        from rig.gui.engine_process import RunRequest, check_request
 
         options = {
             "out": str(script.runs_dir),
@@ -76,7 +75,7 @@ def check_script(script: GuiScript) -> None:
             "pace": script.pace,
             **script.metadata,
         }
-        _check_plan(RunRequest(script.run, dict(script.settings), options, script.config))
+        check_request(RunRequest(script.run, dict(script.settings), options, script.config))
 
 
 def run_window(script: GuiScript) -> int:

@@ -63,6 +63,25 @@ class EngineHealth:
     events_dropped: int
 
 
+def check_request(request: RunRequest) -> None:
+    """The whole plan checked in the window's process before a child starts: the same
+    checks (and UsageError messages) the command line makes before anything moves."""
+    from rig.engine.protocol import RunOptions
+    from rig.engine.runner import prepare
+    from rig.protocols.registry import protocol
+
+    prepare(
+        protocol(request.protocol), request.values, RunOptions(**request.options), request.config
+    )
+
+
+def usage_text(exc: Exception) -> str:
+    """A refusal in the command line's words (`--stop 60 kPa is above ...`)."""
+    from rig.parameters import ParameterError
+
+    return exc.for_command_line() if isinstance(exc, ParameterError) else str(exc)
+
+
 class _Forwarder:
     """The child's subscriber: every kind, block summaries included, onto the queue."""
 
@@ -96,7 +115,6 @@ def _child_main(request: RunRequest, events, commands) -> None:
     from rig.engine.protocol import RunOptions
     from rig.engine.runner import execute, prepare
     from rig.errors import UsageError
-    from rig.parameters import ParameterError
     from rig.protocols.registry import protocol
 
     control = RunControl()
@@ -137,8 +155,7 @@ def _child_main(request: RunRequest, events, commands) -> None:
         )
         outcome = execute(prepared, control=control, bus=bus)
     except UsageError as exc:
-        text = exc.for_command_line() if isinstance(exc, ParameterError) else str(exc)
-        events.put(Refused(text))
+        events.put(Refused(usage_text(exc)))
         return
     finally:
         finished.set()

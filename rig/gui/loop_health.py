@@ -29,6 +29,17 @@ template's 0.5 s). It is also above what a busy 2-core machine's scheduler alone
 a paced loop (up to ~90 ms measured with other test suites running)."""
 
 
+def watchdog_timeout_s(config: str | None) -> float:
+    """The config's loop-stall watchdog timeout (s); NaN if the config cannot be read
+    (the run itself then says why; the status bar only lacks the margin)."""
+    from rig.config import load_config
+
+    try:
+        return float(load_config(config)["safety"]["watchdog_timeout"])
+    except Exception:
+        return math.nan
+
+
 def wall_seconds(iso: str) -> float:
     """POSIX seconds of an event's ISO 8601 UTC wall time."""
     return datetime.fromisoformat(iso.replace("Z", "+00:00")).timestamp()

@@ -9,14 +9,23 @@ streams, the scan images). An opened file, or one another process is writing
 
 from __future__ import annotations
 
-import math
 import time
 from pathlib import Path
 
 from rig.engine.events import Event
 from rig.errors import UsageError
 from rig.gui.catalogue_view import CatalogueView
-from rig.gui.engine_process import Ended, EngineHealth, EngineProcess, Refused, RunRequest
+from rig.gui.engine_process import (
+    Ended,
+    EngineHealth,
+    EngineProcess,
+    Refused,
+    RunRequest,
+    check_request,
+    usage_text,
+)
+from rig.gui.file_watch import log_lines, read_streams
+from rig.gui.loop_health import watchdog_timeout_s
 from rig.gui.plots_scan import LineProfilePlot, RasterImage
 from rig.gui.plots_sweep import DisplacementPlot, RawPlot, TracePlot
 from rig.gui.qt import QtCore, QtGui, QtWidgets
@@ -165,13 +174,13 @@ class RigWindow(QtWidgets.QMainWindow):
         }
         request = RunRequest(self.panel.protocol_name, form.values(), options, self.config_path)
         try:
-            _check_plan(request)
+            check_request(request)
         except UsageError as exc:
-            form.show_problem(_usage_text(exc))
+            form.show_problem(usage_text(exc))
             return False
         self._reset(mode="live")
         self.data.health.paced = self.pace == "realtime"
-        self.data.health.watchdog_timeout_s = _watchdog_timeout_s(self.config_path)
+        self.data.health.watchdog_timeout_s = watchdog_timeout_s(self.config_path)
         self.data.protocol = request.protocol
         self._show_kind(self.data.is_scan)
         self.engine = EngineProcess(request)
@@ -268,17 +277,8 @@ class RigWindow(QtWidgets.QMainWindow):
         self._redraw()
 
     def _log_file_events(self) -> None:
-        """The file's own account: who ran what on which sample, and its event log."""
         self.log.clear()
-        r = self.reader
-        self.log.addItem(
-            f"{r.protocol}: sample {r.attr('sample_name', '') or '–'}, "
-            f"operator {r.attr('operator', '') or '–'}, note {r.attr('note', '') or '–'}"
-        )
-        for event in r.events:
-            t = event.get("time_s", math.nan)
-            when = f"t = {t:7.2f} s  " if math.isfinite(t) else ""
-            self.log.addItem(f"{when}{event.get('message', '')}")
+        self.log.addItems(log_lines(self.reader))
 
     def _read_file(self, final: bool = False) -> None:
         """Live: the raw streams and images from the file being written. Follow: all."""
@@ -297,13 +297,7 @@ class RigWindow(QtWidgets.QMainWindow):
                     self.reader.refresh()
                 else:
                     return
-                self.data.load_raw(self.reader)
-                if self.data.is_scan:
-                    self.data.load_images(self.reader)
-                if self.data.protocol == "pressure-ramp":  # its binned table: in the file
-                    bins = self.reader.bins
-                    if bins and len(next(iter(bins.values()))):
-                        self.data.bins = bins
+                read_streams(self.reader, self.data)
         except (RunFileError, OSError, KeyError) as exc:  # caught mid-write: next time
             self.panel.message.setText(f"reading the run file: {exc}")
 
@@ -377,29 +371,3 @@ class RigWindow(QtWidgets.QMainWindow):
         self.ui_timer.stop()
         self.file_timer.stop()
         event.accept()
-
-
-def _check_plan(request: RunRequest) -> None:
-    """The whole plan checked here, before a process starts (UsageError as the CLI says)."""
-    from rig.engine.protocol import RunOptions
-    from rig.engine.runner import prepare
-    from rig.protocols.registry import protocol
-
-    prepare(
-        protocol(request.protocol), request.values, RunOptions(**request.options), request.config
-    )
-
-
-def _usage_text(exc: UsageError) -> str:
-    from rig.parameters import ParameterError
-
-    return exc.for_command_line() if isinstance(exc, ParameterError) else str(exc)
-
-
-def _watchdog_timeout_s(config: str | None) -> float:
-    from rig.config import load_config
-
-    try:
-        return float(load_config(config)["safety"]["watchdog_timeout"])
-    except Exception:  # the run itself reports a bad config; health just lacks the margin
-        return math.nan
