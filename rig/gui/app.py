@@ -78,6 +78,21 @@ def check_script(script: GuiScript) -> None:
         check_request(RunRequest(script.run, dict(script.settings), options, script.config))
 
 
+def _close_on_stop_signals(window) -> None:
+    """Ctrl-C or SIGTERM at the terminal close the window, stopping a run without asking
+    (the run's own process gets Ctrl-C too and stops through its shutdown either way).
+    Python runs the handler at the window's next timer tick, at most 33 ms later."""
+    import signal
+
+    def close(signum, frame) -> None:
+        window.confirm_stop = lambda: True
+        window.close()
+
+    for name in ("SIGINT", "SIGTERM"):
+        if hasattr(signal, name):
+            signal.signal(getattr(signal, name), close)
+
+
 def run_window(script: GuiScript) -> int:
     """Open the window, do what the script says, return the exit code."""
     check_script(script)
@@ -95,6 +110,7 @@ def run_window(script: GuiScript) -> int:
         seed=script.seed,
     )
     window.show()
+    _close_on_stop_signals(window)
     outcome: dict[str, str] = {}
     shots: list[Path] = []
 
