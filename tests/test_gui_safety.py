@@ -39,6 +39,7 @@ def test_a_frozen_window_does_not_disturb_the_loop(qtbot, tmp_path):
     w = RigWindow(runs_dir=tmp_path, pace="realtime")
     qtbot.addWidget(w)
     w.show()
+    w.confirm_stop = lambda: True  # a failed check must not leave a question open at teardown
     w.panel.select("pressure-sweep")
     for name, value in {"start": "1 kPa", "stop": "2 kPa", "dwell": "1 s"}.items():
         w.panel.form.set_value(name, value)
