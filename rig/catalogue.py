@@ -68,7 +68,14 @@ class CatalogueEntry:
 
 def run_files(folder: Path) -> list[Path]:
     """Run files under `folder` (recursively), oldest first by name then time."""
-    files = [p for p in folder.rglob("*") if p.suffix.lower() in RUN_FILE_SUFFIXES and p.is_file()]
+    files = [
+        p
+        for p in folder.rglob("*")
+        if p.suffix.lower() in RUN_FILE_SUFFIXES
+        and p.is_file()
+        and not p.name.startswith(".")  # a run's layout being written (.name.partial)
+        and p.stat().st_size > 0  # a name claimed by a run whose devices are opening
+    ]
     return sorted(files, key=lambda p: (p.stat().st_mtime, p.name))
 
 

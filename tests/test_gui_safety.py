@@ -90,7 +90,8 @@ def test_the_run_ends_safe_when_the_window_process_dies(tmp_path):
         deadline = time.monotonic() + 60
         files = []
         while time.monotonic() < deadline and not files:
-            files = list(tmp_path.glob("*.h5"))
+            # (the name is claimed, empty, before the devices open: wait for the run file)
+            files = [p for p in tmp_path.glob("*.h5") if p.stat().st_size > 0]
             time.sleep(0.1)
         assert files, "the window never started its run"
         time.sleep(1.5)  # the run is well under way (zeroed, regulating)
