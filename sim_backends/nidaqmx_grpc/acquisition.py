@@ -14,7 +14,7 @@ that would have crossed it fails, and so does every read after it until the task
 
 from __future__ import annotations
 
-import math
+import datetime
 import time
 from collections.abc import Callable, Iterator, Sequence
 
@@ -23,6 +23,7 @@ from nidaqmx.error_codes import DAQmxErrors
 
 from sim_backends.adc import Adc
 from sim_backends.nidaqmx_grpc.errors import DaqmxStatus
+from sim_backends.nidaqmx_grpc.sample_clock import SampleClock
 
 AdvanceFn = Callable[[np.ndarray, Sequence[str]], None]
 """Moves the world on by out.shape[1] world samples, filling one row per signal."""
@@ -63,8 +64,7 @@ class AiAcquisition:
         overflow_due: Callable[[int], bool],
         signals: Sequence[str],
         half_ranges_v: list[float],
-        rate_hz: float,
-        decimation: int,
+        clock: SampleClock,
         buffer_samples: int,
         finite_samples: int | None,
         realtime: bool,
@@ -73,8 +73,13 @@ class AiAcquisition:
         self._overflow_due = overflow_due
         self._signals = tuple(signals)
         self._adc = Adc(half_ranges_v)
-        self.rate_hz = rate_hz
-        self._decimation = decimation
+        self.clock = clock
+        self.rate_hz = clock.rate_hz
+        self._decimation = clock.decimation
+        self._step = clock.world_samples_per_sample
+        self._world_consumed = 0  # world samples advanced since start (uneven clocks)
+        self._last_world = np.zeros(len(self._signals))  # the newest of them
+        self.started_at_utc = datetime.datetime.now(datetime.UTC)
         self.n_channels = len(self._signals)
         self.capacity = buffer_samples
         self.finite_samples = finite_samples
@@ -116,15 +121,22 @@ class AiAcquisition:
         return self.acquired - self.read_position
 
     # -- acquiring ----------------------------------------------------------------------
-    def _acquire_into(self, out: np.ndarray) -> bool:
-        """Acquire out.shape[1] samples from the world into `out`; False on overflow."""
-        world_samples = out.shape[1] * self._decimation
+    def _overflowed(self, world_samples: int) -> bool:
         if self._overflow_due(world_samples):
             self.error = DaqmxStatus(
                 DAQmxErrors.SAMPLES_NO_LONGER_AVAILABLE,
                 "The simulated world scripted a DAQ buffer overflow here.",
                 samps_per_chan_read=0,
             )
+            return True
+        return False
+
+    def _acquire_into(self, out: np.ndarray) -> bool:
+        """Acquire out.shape[1] samples from the world into `out`; False on overflow."""
+        if self._decimation is None:
+            return self._acquire_uneven(out)
+        world_samples = out.shape[1] * self._decimation
+        if self._overflowed(world_samples):
             return False
         if self._decimation == 1:
             self._advance(out, self._signals)
@@ -134,6 +146,30 @@ class AiAcquisition:
             out[:] = fine[:, :: self._decimation]  # an ADC samples, it does not average
         self._adc.quantise(out)
         self.acquired += out.shape[1]
+        return True
+
+    def _acquire_uneven(self, out: np.ndarray) -> bool:
+        """A clock that does not divide the world's rate: sample k is world sample
+        floor(k * step); a clock faster than the world sees a world sample more than once."""
+        n = out.shape[1]
+        p, q = self._step.numerator, self._step.denominator
+        first = self.acquired
+        indices = (np.arange(first, first + n, dtype=np.int64) * p) // q
+        target = max(int(indices[-1]) + 1, ((first + n) * p) // q)
+        count = target - self._world_consumed
+        if self._overflowed(count):
+            return False
+        fine = np.empty((self.n_channels, count + 1))
+        fine[:, 0] = self._last_world
+        done = 1
+        for piece in world_pieces(count):
+            self._advance(fine[:, done : done + piece], self._signals)
+            done += piece
+        out[:] = fine[:, indices - self._world_consumed + 1]
+        self._last_world = fine[:, -1].copy()
+        self._world_consumed = target
+        self._adc.quantise(out)
+        self.acquired += n
         return True
 
     def _fill_ring(self, count: int) -> None:
@@ -194,12 +230,3 @@ class AiAcquisition:
     def wait_seconds(self, n: int) -> float:
         """How long a realtime read of n samples still has to wait."""
         return self.seconds_until(self.read_position + n) if self.realtime else 0.0
-
-
-def decimation_for(world_rate_hz: float, rate_hz: float) -> int | None:
-    """The integer k with rate = world rate / k, or None if the rate is not one of those."""
-    k = world_rate_hz / rate_hz
-    nearest = round(k)
-    if nearest >= 1 and math.isclose(k, nearest, rel_tol=1e-9):
-        return int(nearest)
-    return None

@@ -110,6 +110,8 @@ def _acquired(t: Target) -> int:
 
 
 def _default_read_count(t: Target) -> int:
+    if _task(t).timing is None:  # on demand: one sample per channel
+        return 1
     timing = _timing(t)
     if timing.sample_mode == AcquisitionType.FINITE:
         return timing.samps_per_chan

@@ -13,9 +13,9 @@ from nidaqmx.constants import FrequencyUnits, Level, TerminalConfiguration, Volt
 from nidaqmx.error_codes import DAQmxErrors
 
 from drivers import usb6361_spec as spec
-from sim_backends.nidaqmx_grpc.acquisition import decimation_for
 from sim_backends.nidaqmx_grpc.device import SimulatedUsb6361
 from sim_backends.nidaqmx_grpc.errors import DaqmxStatus, not_modelled
+from sim_backends.nidaqmx_grpc.sample_clock import MAX_DIVISOR, TIMEBASE_HZ, divisor_for
 from sim_backends.nidaqmx_grpc.tasks import AiChannel, AoChannel, CoChannel, virtual_names
 from sim_backends.nidaqmx_grpc.wiring import Wiring
 
@@ -145,20 +145,25 @@ def check_pulse(frequency_hz: float, duty_cycle: float, *, writing: bool) -> Non
         raise invalid(detail)
 
 
-def check_ai_rate(world_rate_hz: float, rate_hz: float, n_channels: int) -> None:
-    """The USB-6361's limits (2 MS/s one channel, 1 MS/s aggregate), then the world's."""
+def coerced_rate(rate_hz: float) -> float:
+    """The rate the sample clock will run at (sample_clock.py), or -200077 if none can."""
+    if not rate_hz > 0 or divisor_for(rate_hz) > MAX_DIVISOR:
+        raise invalid(
+            f"Sample rate {rate_hz:g} S/s: the sample clock runs at 100 MHz / n, "
+            f"n = 1..{MAX_DIVISOR}."
+        )
+    return TIMEBASE_HZ / divisor_for(rate_hz)
+
+
+def check_ai_rate(rate_hz: float, n_channels: int) -> None:
+    """The USB-6361's limits: 2 MS/s on one channel, 1 MS/s aggregate."""
     if n_channels == 1:
         limit = spec.AI_MAX_SINGLE_CHANNEL_RATE_HZ
     else:
         limit = spec.AI_MAX_AGGREGATE_RATE_HZ / n_channels
-    if rate_hz > limit:
+    if rate_hz > limit * (1 + 1e-12):
         raise DaqmxStatus(
             DAQmxErrors.SAMP_RATE_TOO_HIGH,
             f"{rate_hz:g} S/s on {n_channels} channel(s); the USB-6361 allows at most "
             f"{limit:g} S/s per channel ({spec.AI_MAX_AGGREGATE_RATE_HZ:g} S/s aggregate).",
-        )
-    if decimation_for(world_rate_hz, rate_hz) is None:
-        raise not_modelled(
-            f"a sample rate of {rate_hz:g} S/s: the simulated world runs at "
-            f"{world_rate_hz:g} S/s, so rates must divide it exactly"
         )

@@ -20,6 +20,7 @@ from nidaqmx._stubs import nidaqmx_pb2_grpc as pb_grpc
 
 from sim_backends.nidaqmx_grpc.calllog import CallLog, CallLogInterceptor
 from sim_backends.nidaqmx_grpc.device import SimulatedUsb6361
+from sim_backends.nidaqmx_grpc.leases import ClientLeases
 from sim_backends.nidaqmx_grpc.service import SimulatedDaqService
 from sim_backends.nidaqmx_grpc.simulated_daq import SimulatedDaq
 from sim_backends.nidaqmx_grpc.wiring import DEFAULT_WIRING, Wiring
@@ -29,8 +30,9 @@ DEFAULT_PORT = 31763  # the NI gRPC Device Server's usual port
 NIDAQMX_VERSION = "1.7.0"
 """The client this server was built and checked against (pinned in pyproject.toml): the
 stubs it imports and the RPCs it expects are that version's."""
-# Each blocking realtime read holds a worker; 16 is the real server's pool size too.
-_WORKERS = 16
+# Each blocking realtime read holds a worker (16 is the real server's pool size), and so
+# does each client lease (leases.py): room for both.
+_WORKERS = 32
 _MESSAGE_LIMIT = 256 * 1024 * 1024  # large reads; gRPC's 4 MiB default is ~500 k doubles
 
 
@@ -66,6 +68,8 @@ class SimulatedDaqServer:
             ],
         )
         pb_grpc.add_NiDAQmxServicer_to_server(SimulatedDaqService(self.daq), self._server)
+        self.leases = ClientLeases(self.daq.clear_tasks_of)
+        self._server.add_generic_rpc_handlers((self.leases,))
         if port:
             _check_port_free(host, port)
         try:

@@ -50,7 +50,9 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
 
     # -- tasks --------------------------------------------------------------------------
     def CreateTask(self, request, context):
-        name, new = self.daq.create_task(request.session_name, int(request.initialization_behavior))
+        name, new = self.daq.create_task(
+            request.session_name, int(request.initialization_behavior), owner=context.peer()
+        )
         return pb.CreateTaskResponse(task=Session(name=name), new_session_initialized=new)
 
     def CreateWatchdogTimerTaskEx(self, request, context):
@@ -59,6 +61,7 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
             request.session_name,
             request.timeout,
             int(request.initialization_behavior),
+            owner=context.peer(),
         )
         return pb.CreateWatchdogTimerTaskExResponse(
             task=Session(name=name), new_session_initialized=new

@@ -32,12 +32,13 @@ from nidaqmx.error_codes import DAQmxErrors
 from sim_backends.nidaqmx_grpc import channels  # module: never shadow it with a local
 from sim_backends.nidaqmx_grpc.acquisition import (
     AiAcquisition,
-    decimation_for,
     default_buffer_samples,
     world_pieces,
 )
 from sim_backends.nidaqmx_grpc.device import SimulatedUsb6361
 from sim_backends.nidaqmx_grpc.errors import DaqmxStatus, not_modelled
+from sim_backends.nidaqmx_grpc.on_demand import MAX_CATCH_UP_S, OnDemandAi
+from sim_backends.nidaqmx_grpc.sample_clock import SampleClock
 from sim_backends.nidaqmx_grpc.tasks import (
     CoChannel,
     SimTask,
@@ -72,10 +73,14 @@ class SimulatedDaq:
         self.ao_voltages: dict[str, float] = {}
         self.duty_history: list[tuple[float, float]] = []  # (world time s, duty on the line)
         self._line_duty: float | None = None
+        # realtime: the wall time at which the world stood at a given sample (on-demand AI)
+        self._wall_anchor = (time.monotonic(), world.sample_index)
         self._update_line()
 
     # -- task lifecycle -----------------------------------------------------------------
-    def create_task(self, session_name: str, initialization_behavior: int) -> tuple[str, bool]:
+    def create_task(
+        self, session_name: str, initialization_behavior: int, owner: str = ""
+    ) -> tuple[str, bool]:
         """(task name, whether a new task was created) -- AUTO attaches to an existing name."""
         with self.lock:
             if session_name in self.tasks:
@@ -87,11 +92,11 @@ class SimulatedDaq:
             if initialization_behavior == 2:  # ATTACH_TO_SERVER_SESSION
                 raise DaqmxStatus(DAQmxErrors.INVALID_TASK, f"No task named {session_name!r}.")
             name = session_name or f"_unnamedTask<{next(self._unnamed)}>"
-            self.tasks[name] = SimTask(name)
+            self.tasks[name] = SimTask(name, owner=owner)
             return name, True
 
     def create_watchdog_task(
-        self, device_name: str, session_name: str, timeout_s: float, behavior: int
+        self, device_name: str, session_name: str, timeout_s: float, behavior: int, owner: str = ""
     ) -> tuple[str, bool]:
         with self.lock:
             if device_name != self.device.name:
@@ -105,7 +110,7 @@ class SimulatedDaq:
                     DAQmxErrors.WATCHDOG_TIMEOUT_OUT_OF_RANGE_AND_NOT_SPECIAL_VAL,
                     f"Watchdog timeout {timeout_s} s.",
                 )
-            name, new = self.create_task(session_name, behavior)
+            name, new = self.create_task(session_name, behavior, owner)
             task = self.tasks[name]
             if new:
                 task.kind = "watchdog"
@@ -125,6 +130,14 @@ class SimulatedDaq:
                 self._stop(task)
             del self.tasks[name]
             self._update_line()
+
+    def clear_tasks_of(self, owner: str) -> list[str]:
+        """A client went away (leases.py): clear what it created, as if it had."""
+        with self.lock:
+            names = [name for name, task in self.tasks.items() if task.owner == owner]
+            for name in names:
+                self.clear_task(name)
+            return names
 
     # -- channels -----------------------------------------------------------------------
     def _claim_kind(self, task: SimTask, kind: str) -> None:
@@ -169,16 +182,13 @@ class SimulatedDaq:
                 raise not_modelled(f"an external sample clock source ({source!r})")
             if mode == AcquisitionType.HW_TIMED_SINGLE_POINT:
                 raise not_modelled("hardware-timed single-point acquisition")
-            if not rate_hz > 0:
-                raise channels.invalid(f"Sample rate {rate_hz} S/s must be positive.")
-            task.timing = Timing(rate_hz, mode, samps_per_chan)
+            # DAQmx keeps only the rate the timebase can make; it reads back coerced
+            task.timing = Timing(channels.coerced_rate(rate_hz), mode, samps_per_chan)
             self._check_ai_rate(task)
 
     def _check_ai_rate(self, task: SimTask) -> None:
         if task.timing is not None and task.timing.rate_hz is not None and task.channels:
-            channels.check_ai_rate(
-                self.world.sample_rate_hz, task.timing.rate_hz, len(task.channels)
-            )
+            channels.check_ai_rate(task.timing.rate_hz, len(task.channels))
 
     def cfg_implicit_timing(self, task_name: str, sample_mode: int, samps_per_chan: int) -> None:
         with self.lock:
@@ -236,8 +246,6 @@ class SimulatedDaq:
         if task.kind != "watchdog" and not task.channels:
             raise DaqmxStatus(DAQmxErrors.CAN_NOT_PERFORM_OP_WHEN_NO_CHANS_IN_TASK)
         if task.kind == "ai":
-            if task.timing is None:
-                raise not_modelled("software-timed (on-demand) analog input")
             self._check_ai_rate(task)
         if task.kind == "co" and task.timing is None:
             raise not_modelled("a single pulse (no cfg_implicit_timing)")
@@ -264,8 +272,15 @@ class SimulatedDaq:
         task.running = True
         self._update_line()
 
-    def _new_acquisition(self, task: SimTask) -> AiAcquisition:
+    def _new_acquisition(self, task: SimTask) -> AiAcquisition | OnDemandAi:
         timing = task.timing
+        if timing is None:  # no sample clock: each read converts on demand
+            return OnDemandAi(
+                self._advance_world,
+                [c.signal for c in task.channels],
+                [c.half_range_v for c in task.channels],
+                self.world_lag_samples,
+            )
         assert timing is not None and timing.rate_hz is not None
         finite = timing.samps_per_chan if timing.sample_mode == AcquisitionType.FINITE else None
         if task.input_buffer_samples is not None:
@@ -274,15 +289,12 @@ class SimulatedDaq:
             buffer = finite
         else:
             buffer = max(timing.samps_per_chan, default_buffer_samples(timing.rate_hz))
-        decimation = decimation_for(self.world.sample_rate_hz, timing.rate_hz)
-        assert decimation is not None  # _check_ai_rate refused the others
         return AiAcquisition(
             self._advance_world,
             self.world.overflow_due,
             [c.signal for c in task.channels],
             [c.half_range_v for c in task.channels],
-            timing.rate_hz,
-            decimation,
+            SampleClock.for_rate(timing.rate_hz, self.world.sample_rate_hz),
             buffer,
             finite,
             realtime=self.pace == "realtime",
@@ -313,6 +325,21 @@ class SimulatedDaq:
             return not task.running
 
     # -- the world ----------------------------------------------------------------------
+    def world_lag_samples(self) -> int:
+        """Realtime: world samples the world is behind the wall clock (at most
+        MAX_CATCH_UP_S of them); fast: 0, there is no wall clock to follow."""
+        if self.pace != "realtime":
+            return 0
+        now = time.monotonic()
+        anchor_s, anchor_index = self._wall_anchor
+        due = anchor_index + int((now - anchor_s) * self.world.sample_rate_hz)
+        lag = due - self.world.sample_index
+        limit = int(MAX_CATCH_UP_S * self.world.sample_rate_hz)
+        if lag > limit:  # a long pause: simulate its end only, and follow from there
+            self._wall_anchor = (now, self.world.sample_index + limit)
+            return limit
+        return max(0, lag)
+
     def _running_ai(self) -> AiAcquisition | None:
         for task in self.tasks.values():
             if task.running and task.acquisition is not None:
@@ -381,7 +408,8 @@ class SimulatedDaq:
             task = self.task(task_name)
             if task.kind != "ai":
                 raise DaqmxStatus(DAQmxErrors.INVALID_TASK, f"{task_name!r} has no AI channels.")
-            if not task.running:
+            implicit_start = not task.running
+            if implicit_start:
                 self._start(task)  # DAQmx starts a task implicitly on read
             acquisition = task.acquisition
             assert acquisition is not None
@@ -399,7 +427,10 @@ class SimulatedDaq:
         with self.lock:
             if task.acquisition is not acquisition:
                 raise DaqmxStatus(DAQmxErrors.INVALID_TASK, "The task stopped during the read.")
-            return acquisition.take(n), n
+            data = acquisition.take(n)
+            if implicit_start and isinstance(acquisition, OnDemandAi):
+                self._stop(task)  # an implicitly started on-demand read ends its task again
+            return data, n
 
     def _wait_for(self, task: SimTask, acquisition: AiAcquisition, n: int, timeout_s: float):
         deadline = math.inf if timeout_s < 0 else time.monotonic() + timeout_s

@@ -54,6 +54,7 @@ class Timing:
 @dataclass
 class SimTask:
     name: str
+    owner: str = ""  # the creating client's connection ("ipv4:host:port"), for leases
     kind: str | None = None  # "ai", "ao", "co", "watchdog"
     channels: list = field(default_factory=list)
     timing: Timing | None = None
