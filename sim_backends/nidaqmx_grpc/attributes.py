@@ -16,6 +16,7 @@ from nidaqmx.constants import (
     ChannelType,
     FrequencyUnits,
     OverwriteMode,
+    ResolutionType,
     SampleTimingType,
     UsageTypeAI,
     UsageTypeAO,
@@ -25,8 +26,10 @@ from nidaqmx.error_codes import DAQmxErrors
 from nidaqmx.utils import unflatten_channel_string
 
 from drivers import usb6361_spec as spec
+from sim_backends.nidaqmx_grpc import raw_codes
 from sim_backends.nidaqmx_grpc.device import AO_MAX_UPDATE_RATE_HZ, DRIVER_VERSION
 from sim_backends.nidaqmx_grpc.errors import DaqmxStatus, not_modelled
+from sim_backends.nidaqmx_grpc.sample_clock import TIMEBASE_HZ, divisor_for
 from sim_backends.nidaqmx_grpc.simulated_daq import SimulatedDaq
 from sim_backends.nidaqmx_grpc.tasks import AiChannel, AoChannel, CoChannel, SimTask
 
@@ -73,6 +76,13 @@ def _timing(t: Target):
     if t.task.timing is None:
         raise not_modelled("timing attributes of a task without configured timing")
     return t.task.timing
+
+
+def _clocked(t: Target):
+    timing = _timing(t)
+    if timing.rate_hz is None:
+        raise not_modelled("sample clock attributes of an implicitly timed task")
+    return timing
 
 
 def _ai_only(t: Target) -> AiChannel:
@@ -176,6 +186,11 @@ GETTERS: dict[tuple[str, str], dict[int, Getter]] = {
         0x231F: lambda t: ", ".join(_device(t).ao_physical_channels),
         0x2324: lambda t: ", ".join(_device(t).co_physical_channels),  # X Series: ci = co
         0x2325: lambda t: ", ".join(_device(t).co_physical_channels),
+        0x2320: lambda t: ", ".join(_device(t).digital_lines),  # DI lines = DO lines
+        0x2322: lambda t: ", ".join(_device(t).digital_lines),
+        0x2321: lambda t: ", ".join(_device(t).digital_ports),
+        0x2323: lambda t: ", ".join(_device(t).digital_ports),
+        0x2A40: lambda t: ", ".join(_device(t).terminals),
     },
     ("Device", "DoubleArray"): {
         0x2990: lambda t: _device(t).ai_voltage_ranges,
@@ -186,14 +201,22 @@ GETTERS: dict[tuple[str, str], dict[int, Getter]] = {
         0x298D: _device_value(spec.AI_MAX_AGGREGATE_RATE_HZ),
         0x298E: _device_value(spec.TIMEBASE_HZ / 2**32),  # 32-bit divider
         0x29A2: _device_value(spec.TIMEBASE_HZ),
+        0x29A0: _device_value(spec.TIMEBASE_HZ),
         0x2997: _device_value(AO_MAX_UPDATE_RATE_HZ),
     },
     ("Device", "Int32"): {0x29A9: lambda t: _device(t).product_category.value},
     ("Device", "UInt32"): {
         0x632: lambda t: _device(t).serial_number,
         0x231D: lambda t: _device(t).product_number,
+        0x299F: _device_value(32),  # counter width, bits
+        0x29A1: _device_value(32),
     },
-    ("Device", "Bool"): {0x22CA: _device_value(True)},  # honest: it is simulated
+    ("Device", "Bool"): {
+        0x22CA: _device_value(True),  # honest: it is simulated
+        0x2984: _device_value(True),  # analog triggering: the device has it (we refuse it)
+        0x2985: _device_value(True),  # digital triggering
+        0x298F: _device_value(False),  # X Series multiplexes one ADC: not simultaneous
+    },
     ("Task", "String"): {
         0x1276: lambda t: _task(t).name,
         0x1273: lambda t: _task(t).channel_names(),
@@ -203,6 +226,7 @@ GETTERS: dict[tuple[str, str], dict[int, Getter]] = {
         0x187F: _chan_type,
         0x0695: _kind_value(_ai_only, UsageTypeAI.VOLTAGE.value),
         0x1097: lambda t: _ai_only(t).terminal_config,
+        0x1764: _kind_value(_ai_only, ResolutionType.BITS.value),
         0x1108: _kind_value(_ao_only, UsageTypeAO.VOLTAGE.value),
         0x18B5: _kind_value(_co_only, UsageTypeCO.PULSE_FREQUENCY.value),
         0x1170: lambda t: _co_only(t).idle_state.value,
@@ -217,7 +241,13 @@ GETTERS: dict[tuple[str, str], dict[int, Getter]] = {
         0x1816: lambda t: -_ai_only(t).half_range_v,
         0x1187: lambda t: _ao_only(t).min_v,
         0x1186: lambda t: _ao_only(t).max_v,
+        0x1765: _kind_value(_ai_only, float(raw_codes.resolution_bits())),
+        0x182C: _kind_value(_ao_only, float(spec.AI_RESOLUTION_BITS)),  # 16-bit DACs too
     },
+    ("Chan", "DoubleArray"): {
+        0x1930: lambda t: raw_codes.scaling_coefficients(_ai_only(t).half_range_v),
+    },
+    ("Chan", "UInt32"): {0x22DA: _kind_value(_ai_only, raw_codes.RAW_SAMPLE_BITS)},
     ("Chan", "String"): {
         0x18F5: lambda t: getattr(t.one_channel(), "physical_channel", None) or _co_only(t).counter,
         0x18E1: lambda t: _co_only(t).output_terminal,
@@ -244,6 +274,7 @@ GETTERS: dict[tuple[str, str], dict[int, Getter]] = {
     ("Timing", "Double"): {
         0x1344: lambda t: _timing(t).rate_hz or 0.0,
         0x22C8: _ai_rate_limit,
+        0x1303: lambda t: (_clocked(t), float(TIMEBASE_HZ))[1],
     },
     ("Timing", "Int32"): {
         0x1300: lambda t: _timing(t).sample_mode.value,
@@ -254,6 +285,7 @@ GETTERS: dict[tuple[str, str], dict[int, Getter]] = {
         ),
     },
     ("Timing", "UInt64"): {0x1310: lambda t: _timing(t).samps_per_chan},
+    ("Timing", "UInt32"): {0x18EB: lambda t: divisor_for(_clocked(t).rate_hz)},
     ("Watchdog", "Bool"): {0x21A8: lambda t: t.daq.watchdog_expired(_task(t).name)},
     ("Watchdog", "Double"): {0x21A9: lambda t: _task(t).watchdog_timeout_s},
 }

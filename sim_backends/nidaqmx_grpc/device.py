@@ -21,7 +21,19 @@ from sim_backends.nidaqmx_grpc.errors import DaqmxStatus
 # CTR n OUT is routed to PFI 12+n unless co_pulse_term says otherwise.
 _COUNTER_DEFAULT_PFI = 12
 AO_MAX_UPDATE_RATE_HZ = 2_857_142.86  # labscript capability file (nidaqmx.md §4)
-DRIVER_VERSION = (25, 8, 0)  # what the production machine runs; changes client code paths
+DRIVER_VERSION = (25, 8, 0)
+DIGITAL_PORT_LINES = (8, 8, 8)  # 24 DIO lines (nidaqmx.md §4); port1/port2 are PFI 0..15
+PFI_COUNT = 16
+INTERNAL_TERMINALS = (
+    "ai/SampleClock",
+    "ai/StartTrigger",
+    "ai/ReferenceTrigger",
+    "ao/SampleClock",
+    "ao/StartTrigger",
+    "100MHzTimebase",
+    "20MHzTimebase",
+    "100kHzTimebase",
+)  # what the production machine runs; changes client code paths
 
 
 @dataclass(frozen=True)
@@ -48,6 +60,25 @@ class SimulatedUsb6361:
     @property
     def co_physical_channels(self) -> list[str]:
         return self._names("ctr", spec.COUNTERS)
+
+    @property
+    def digital_lines(self) -> list[str]:
+        """port0 has 8 lines (hardware-timed), port1 and port2 8 each (static: PFI 0..15)."""
+        return [
+            f"{self.name}/port{port}/line{line}"
+            for port, count in enumerate(DIGITAL_PORT_LINES)
+            for line in range(count)
+        ]
+
+    @property
+    def digital_ports(self) -> list[str]:
+        return [f"{self.name}/port{port}" for port in range(len(DIGITAL_PORT_LINES))]
+
+    @property
+    def terminals(self) -> list[str]:
+        pfi = [f"/{self.name}/PFI{i}" for i in range(PFI_COUNT)]
+        internal = [f"/{self.name}/{t}" for t in INTERNAL_TERMINALS]
+        return pfi + internal
 
     @property
     def ai_voltage_ranges(self) -> list[float]:

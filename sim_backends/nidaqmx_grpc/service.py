@@ -23,7 +23,7 @@ from nidaqmx.constants import FillMode, TaskMode
 from nidaqmx.error_codes import DAQmxErrors
 from session_pb2 import Session
 
-from sim_backends.nidaqmx_grpc import attributes
+from sim_backends.nidaqmx_grpc import attributes, raw_codes, waveforms
 from sim_backends.nidaqmx_grpc.errors import DaqmxStatus, error_string, not_modelled
 from sim_backends.nidaqmx_grpc.simulated_daq import SimulatedDaq
 
@@ -104,6 +104,10 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
             time.sleep(0.005)
         return pb.WaitUntilTaskDoneResponse()
 
+    def SelfTestDevice(self, request, context):
+        self.daq.self_test(request.device_name)
+        return pb.SelfTestDeviceResponse()
+
     def ResetDevice(self, request, context):
         self.daq.reset_device(request.device_name)
         return pb.ResetDeviceResponse()
@@ -178,6 +182,50 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
         if _enum(request, "fill_mode") == FillMode.GROUP_BY_SCAN_NUMBER.value:
             data = data.T
         return encode_read_analog_f64_response(data, n)
+
+    def ReadAnalogWaveforms(self, request, context):
+        name = _task_name(request)
+        data, n, first = self.daq.read_analog_from(
+            name, int(request.num_samps_per_chan), request.timeout, float("inf")
+        )
+        task = self.daq.task(name)
+        acquisition = task.acquisition
+        timing = task.timing
+        messages = waveforms.analog_waveforms(
+            data,
+            [c.virtual_name for c in task.channels],
+            _enum(request, "waveform_attribute_mode"),
+            started_at_utc=getattr(acquisition, "started_at_utc", None),
+            first_sample=first,
+            rate_hz=None if timing is None else timing.rate_hz,
+        )
+        return pb.ReadAnalogWaveformsResponse(waveforms=messages, samps_per_chan_read=n)
+
+    def _read_codes(self, request, array_size: int) -> tuple[np.ndarray, int]:
+        name = _task_name(request)
+        data, n = self.daq.read_analog(
+            name, int(request.num_samps_per_chan), request.timeout, array_size
+        )
+        half_ranges = [c.half_range_v for c in self.daq.task(name).channels]
+        return raw_codes.codes_from_volts(data, half_ranges), n
+
+    def ReadBinaryI16(self, request, context):
+        codes, n = self._read_codes(request, int(request.array_size_in_samps))
+        if _enum(request, "fill_mode") == FillMode.GROUP_BY_SCAN_NUMBER.value:
+            codes = codes.T
+        return pb.ReadBinaryI16Response(read_array=codes.ravel().tolist(), samps_per_chan_read=n)
+
+    def ReadRaw(self, request, context):
+        bytes_per_sample = raw_codes.RAW_SAMPLE_BITS // 8
+        channels = len(self.daq.task(_task_name(request)).channels)
+        room = int(request.array_size_in_bytes) // bytes_per_sample
+        codes, n = self._read_codes(request, room)
+        # raw data comes in the device's order: one scan (every channel) after another
+        return pb.ReadRawResponse(
+            read_array=np.ascontiguousarray(codes.T, dtype="<i2").tobytes(),
+            samps_read=n * channels,
+            num_bytes_per_samp=bytes_per_sample,
+        )
 
     def WriteCtrFreqScalar(self, request, context):
         self.daq.write_counter(

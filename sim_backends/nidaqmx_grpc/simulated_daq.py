@@ -229,13 +229,20 @@ class SimulatedDaq:
         with self.lock:
             self._check_startable(self.task(task_name))
 
+    def _check_device(self, device_name: str) -> None:
+        if device_name != self.device.name:
+            raise DaqmxStatus(
+                DAQmxErrors.INVALID_DEVICE_ID, f"Device {device_name!r} is not present."
+            )
+
+    def self_test(self, device_name: str) -> None:
+        """SelfTestDevice: a simulated device has nothing to fail; it checks the name."""
+        self._check_device(device_name)
+
     def reset_device(self, device_name: str) -> None:
         """ResetDevice: every task on the device is aborted (they stay valid but stopped)."""
         with self.lock:
-            if device_name != self.device.name:
-                raise DaqmxStatus(
-                    DAQmxErrors.INVALID_DEVICE_ID, f"Device {device_name!r} is not present."
-                )
+            self._check_device(device_name)
             for task in self.tasks.values():
                 if task.running:
                     self._stop(task)
@@ -404,6 +411,13 @@ class SimulatedDaq:
     # -- reading ------------------------------------------------------------------------
     def read_analog(self, task_name: str, requested: int, timeout_s: float, array_size: int):
         """(data (n_channels, n), n). Realtime reads wait outside the lock."""
+        data, n, _ = self.read_analog_from(task_name, requested, timeout_s, array_size)
+        return data, n
+
+    def read_analog_from(
+        self, task_name: str, requested: int, timeout_s: float, array_size: float
+    ) -> tuple[np.ndarray, int, int]:
+        """As read_analog, plus the index of the first sample read (waveform timing)."""
         with self.lock:
             task = self.task(task_name)
             if task.kind != "ai":
@@ -427,10 +441,11 @@ class SimulatedDaq:
         with self.lock:
             if task.acquisition is not acquisition:
                 raise DaqmxStatus(DAQmxErrors.INVALID_TASK, "The task stopped during the read.")
+            first = acquisition.read_position
             data = acquisition.take(n)
             if implicit_start and isinstance(acquisition, OnDemandAi):
                 self._stop(task)  # an implicitly started on-demand read ends its task again
-            return data, n
+            return data, n, first
 
     def _wait_for(self, task: SimTask, acquisition: AiAcquisition, n: int, timeout_s: float):
         deadline = math.inf if timeout_s < 0 else time.monotonic() + timeout_s

@@ -1,0 +1,166 @@
+"""NI-style programs, unchanged, against the simulated USB-6361 through `rig sim-daq run`.
+
+Each program in tests/nidaqmx_programs/ uses only nidaqmx's public API with no gRPC
+options: the way a lab's own scripts are written for a local device. `rig sim-daq run`
+starts the device, and one small runner (tests/nidaqmx_programs/_run_each.py) runs the
+programs one after another, each in its own process, as clients of that one device. What
+they print is checked here against what the simulated world implies.
+
+Realtime pace: the sample clock is the wall clock, as the programs assume when they sleep.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from sim_backends.pneumatics import PneumaticLine, PneumaticParameters
+from sim_backends.pressure_sensor import OFFSET_FRACTION, SENSITIVITY_PER_KPA
+
+REPO = Path(__file__).resolve().parent.parent
+PROGRAMS = REPO / "tests" / "nidaqmx_programs"
+REALTIME_PROGRAMS = (
+    "ai_on_demand.py:0.6",
+    "ai_hardware_timed.py",
+    "ai_coerced_rate.py",
+    "ai_waveform.py",
+    "ai_raw.py",
+    "device_properties.py",
+    "client_leaves.py",
+    "client_after.py",
+)
+
+
+def expected_output_v(duty: float, supply_v: float) -> float:
+    """MPXV5050GP datasheet: Vout = Vs (0.018 P/kPa + 0.04), at the static line pressure the
+    world's pump holds for the duty (docs/simulated-world.md)."""
+    line_pa = PneumaticLine(PneumaticParameters(), 200_000.0).static_pressure_pa(duty)
+    return supply_v * (SENSITIVITY_PER_KPA * line_pa / 1000.0 + OFFSET_FRACTION)
+
+
+def run_programs(tmp_path: Path, pace: str, programs: tuple[str, ...]) -> tuple[dict, str]:
+    """({program name: {"returncode", "stdout", "stderr"}}, the device's own stderr)."""
+    specs = [str(PROGRAMS / spec) for spec in programs]
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    done = subprocess.run(
+        [sys.executable, "-m", "rig", "sim-daq", "run", "--pace", pace, "--"]
+        + [sys.executable, str(PROGRAMS / "_run_each.py"), str(tmp_path), *specs],
+        capture_output=True,
+        text=True,
+        timeout=240,
+        env=env,
+    )
+    assert done.returncode == 0, done.stderr
+    results = {p.stem: json.loads(p.read_text()) for p in tmp_path.glob("*.json")}
+    return results, done.stderr
+
+
+@pytest.fixture(scope="module")
+def realtime(tmp_path_factory):
+    return run_programs(tmp_path_factory.mktemp("realtime"), "realtime", REALTIME_PROGRAMS)
+
+
+def output_of(results: dict, name: str) -> dict:
+    record = results[name]
+    assert record["returncode"] == 0, record["stderr"]
+    return json.loads(record["stdout"])
+
+
+def test_every_call_was_answered(realtime):
+    _, device_log = realtime
+    summary = [line for line in device_log.splitlines() if "stopped;" in line]
+    assert summary and " OK" in summary[0], device_log
+    assert "NOT_MODELLED" not in device_log and "UNIMPLEMENTED" not in device_log, device_log
+
+
+def test_on_demand_read_gives_the_sensor_voltage_for_the_duty(realtime):
+    out = output_of(realtime[0], "ai_on_demand-0.6")
+    expected = expected_output_v(out["duty"], out["supply_v"])
+    assert out["output_v"] == pytest.approx(expected, abs=0.15)  # datasheet offset + span band
+    assert 4.9 < out["supply_v"] < 5.1
+    pressure, supply = out["five"]
+    assert len(pressure) == len(supply) == 5
+    assert max(pressure) - min(pressure) < 0.02  # five back-to-back conversions: noise only
+
+
+def test_finite_and_continuous_acquisitions(realtime):
+    out = output_of(realtime[0], "ai_hardware_timed")
+    assert out["finite"] == {"channels": 3, "samples": 2500, "done": True, "acquired": 2500}
+    continuous = out["continuous"]
+    assert continuous["rate_hz"] == 20_000.0
+    # READ_ALL_AVAILABLE returns what the clock acquired since start (wall clock, realtime)
+    acquired_by_then = continuous["elapsed_s"] * continuous["rate_hz"]
+    assert 0.8 * acquired_by_then < continuous["all_available"] <= acquired_by_then + 1
+    assert continuous["block"] == 4000
+    assert continuous["supply_mean_v"] == pytest.approx(5.0, abs=0.02)
+    assert continuous["buffer"] == 100_000  # DAQmx's default for 10 k..1 MS/s
+
+
+def test_rates_are_coerced_by_the_100_mhz_timebase(realtime):
+    out = output_of(realtime[0], "ai_coerced_rate")
+    for requested, got in out.items():
+        divisor = got["divisor"]
+        assert got["actual"] == pytest.approx(100e6 / divisor, rel=1e-12)
+        assert got["actual"] >= float(requested)  # coerced up, never below the request
+        assert 100e6 / (divisor + 1) < float(requested)  # and to the nearest such rate
+        assert got["samples"] == 300
+    assert out["200000.0"]["divisor"] == 500
+    assert out["30000.0"]["divisor"] == 3333
+
+
+def test_waveform_reads_carry_timing_and_names(realtime):
+    out = output_of(realtime[0], "ai_waveform")
+    rate = out["rate_hz"]
+    assert rate == pytest.approx(100e6 / 3333)
+    first, second = out["first"], out["second"]
+    assert [w["name"] for w in first] == ["pressure", "supply"]
+    for a, b in zip(first, second, strict=True):
+        assert a["units"] == "Volts" and a["samples"] == 600
+        assert a["dt"] == pytest.approx(1 / rate, rel=1e-3)
+        # the second read starts 600 sample periods after the first
+        assert b["t0_after_start_s"] - a["t0_after_start_s"] == pytest.approx(600 / rate, abs=2e-6)
+        assert 0.0 <= a["t0_after_start_s"] < 2.0
+    assert first[1]["mean_v"] == pytest.approx(5.0, abs=0.02)
+
+
+def test_raw_reads_are_the_adc_codes_behind_the_volts(realtime):
+    out = output_of(realtime[0], "ai_raw")
+    assert out["range_v"] == [-10.0, 10.0]
+    assert out["resolution_bits"] == 16 and out["raw_sample_bits"] == 16
+    assert out["coefficients"][1] == pytest.approx(20.0 / 2**16)  # one code on ±10 V
+    assert out["codes_dtype"] == "int16" and out["raw_read_dtype"] == "int16"
+    # the ~5 V sensor supply: 5 / (20 / 65536) = 16384 codes
+    assert out["codes_mean"] == pytest.approx(16384, abs=40)
+    assert out["raw_read_mean"] == pytest.approx(16384, abs=40)
+    assert out["volts_from_codes_mean"] == pytest.approx(out["scaled_mean"], abs=0.005)
+    assert out["scaled_in_code_steps"] < 1e-6  # every scaled reading is a whole code
+
+
+def test_device_properties_self_test_and_reset(realtime):
+    out = output_of(realtime[0], "device_properties")
+    assert out["driver"] == [25, 8, 0]
+    assert out["devices"] == ["Dev1"]
+    assert out["product_type"] == "USB-6361" and out["is_simulated"] is True
+    assert out["serial"] > 0
+    assert out["ai"] == [f"Dev1/ai{i}" for i in range(16)]
+    assert out["ao"] == ["Dev1/ao0", "Dev1/ao1"]
+    assert out["ci"] == out["co"] == [f"Dev1/ctr{i}" for i in range(4)]
+    assert len(out["di_lines"]) == 24 and out["do_ports"] == [f"Dev1/port{i}" for i in range(3)]
+    assert out["ai_ranges"][-2:] == [-10.0, 10.0]
+    assert out["ai_max_single_chan_rate"] == 2e6
+    assert out["terminals_have_pfi0"]
+    assert out["channel"] == {"name": "Dev1/ai2", "physical": "Dev1/ai2", "range": [-2.0, 2.0]}
+    assert out["done_after_reset"] is True
+
+
+def test_a_client_that_dies_leaves_nothing_reserved(realtime):
+    results, _ = realtime
+    assert results["client_leaves"]["returncode"] == 0
+    assert "holding ctr0" in results["client_leaves"]["stdout"]
+    # before leases, the next script got -50103 on both until the server restarted
+    assert output_of(results, "client_after") == {"errors": {}}
