@@ -28,8 +28,23 @@ from sim_backends.world import SimWorld
 
 DEFAULT_PORT = 31763  # the NI gRPC Device Server's usual port
 NIDAQMX_VERSION = "1.7.0"
-"""The client this server was built and checked against (pinned in pyproject.toml): the
-stubs it imports and the RPCs it expects are that version's."""
+"""The client this server was built and tested against: the stubs it imports and the RPCs
+it expects are that version's."""
+SUPPORTED_NIDAQMX = ((1, 7), (2, 0))
+"""pyproject.toml's range, >=1.7,<2: 1.7 brought the waveform types the server builds on,
+and a new major version may change the private stubs it imports."""
+
+
+def nidaqmx_supported(version: str) -> bool:
+    """Whether an installed nidaqmx version lies in SUPPORTED_NIDAQMX."""
+    parts = []
+    for piece in version.split(".")[:2]:
+        digits = "".join(c for c in piece if c.isdigit()) if piece else ""
+        parts.append(int(digits) if digits else 0)
+    low, high = SUPPORTED_NIDAQMX
+    return low <= tuple(parts) < high
+
+
 # Each blocking realtime read holds a worker (16 is the real server's pool size), and so
 # does each client lease (leases.py): room for both.
 _WORKERS = 32
@@ -49,10 +64,12 @@ class SimulatedDaqServer:
         device: SimulatedUsb6361 | None = None,
     ) -> None:
         installed = importlib.metadata.version("nidaqmx")
-        if installed != NIDAQMX_VERSION:
+        if not nidaqmx_supported(installed):
+            low, high = SUPPORTED_NIDAQMX
             warnings.warn(
-                f"simulated USB-6361: built for nidaqmx {NIDAQMX_VERSION}, found {installed}; "
-                "check the call log for UNIMPLEMENTED calls",
+                f"simulated USB-6361: built for nidaqmx >={low[0]}.{low[1]},<{high[0]} "
+                f"(tested {NIDAQMX_VERSION}), found {installed}; check the call log for "
+                "UNIMPLEMENTED calls",
                 stacklevel=2,
             )
         self.world = world if world is not None else SimWorld(seed=seed)
