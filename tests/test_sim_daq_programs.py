@@ -33,7 +33,10 @@ REALTIME_PROGRAMS = (
     "device_properties.py",
     "client_leaves.py",
     "client_after.py",
+    "events.py",
 )
+# Fast pace: a read moves the world on at once; waiting for a finite task finishes it.
+FAST_PROGRAMS = ("events.py", "ai_hardware_timed.py")
 
 
 def expected_output_v(duty: float, supply_v: float) -> float:
@@ -65,14 +68,20 @@ def realtime(tmp_path_factory):
     return run_programs(tmp_path_factory.mktemp("realtime"), "realtime", REALTIME_PROGRAMS)
 
 
+@pytest.fixture(scope="module")
+def fast(tmp_path_factory):
+    return run_programs(tmp_path_factory.mktemp("fast"), "fast", FAST_PROGRAMS)
+
+
 def output_of(results: dict, name: str) -> dict:
     record = results[name]
     assert record["returncode"] == 0, record["stderr"]
     return json.loads(record["stdout"])
 
 
-def test_every_call_was_answered(realtime):
-    _, device_log = realtime
+@pytest.mark.parametrize("pace", ["realtime", "fast"])
+def test_every_call_was_answered(pace, request):
+    _, device_log = request.getfixturevalue(pace)
     summary = [line for line in device_log.splitlines() if "stopped;" in line]
     assert summary and " OK" in summary[0], device_log
     assert "NOT_MODELLED" not in device_log and "UNIMPLEMENTED" not in device_log, device_log
@@ -164,3 +173,22 @@ def test_a_client_that_dies_leaves_nothing_reserved(realtime):
     assert "holding ctr0" in results["client_leaves"]["stdout"]
     # before leases, the next script got -50103 on both until the server restarted
     assert output_of(results, "client_after") == {"errors": {}}
+
+
+@pytest.mark.parametrize("pace", ["realtime", "fast"])
+def test_every_n_samples_and_done_events(pace, request):
+    out = output_of(request.getfixturevalue(pace)[0], "events")
+    assert out["got_five"]
+    for block in out["blocks"]:
+        assert block["n"] == block["read"] == 1000  # each callback reads the block it announced
+        assert block["mean_v"] == pytest.approx(5.0, abs=0.02)  # ai1: the sensor supply
+    assert out["done_in_time"] and out["done_status"] == [0]
+    assert out["finite_samples"] == 2000
+
+
+def test_fast_pace_finishes_a_finite_task_that_is_waited_for(fast):
+    out = output_of(fast[0], "ai_hardware_timed")
+    assert out["finite"] == {"channels": 3, "samples": 2500, "done": True, "acquired": 2500}
+    # fast pace acquires only what is read: nothing waits for READ_ALL_AVAILABLE
+    assert out["continuous"]["all_available"] == 0
+    assert out["continuous"]["block"] == 4000

@@ -89,6 +89,7 @@ class AiAcquisition:
         self.error: DaqmxStatus | None = None
         self._started_at = time.monotonic()
         self._ring = np.empty((self.n_channels, buffer_samples)) if realtime else None
+        self._pending: np.ndarray | None = None  # fast: a finished finite run's unread samples
 
     # -- the sample clock ---------------------------------------------------------------
     def _due(self) -> int:
@@ -191,6 +192,8 @@ class AiAcquisition:
         """
         if self.error is not None:
             raise self.error
+        if n == 0:  # READ_ALL_AVAILABLE with nothing waiting: the world does not move
+            return np.empty((self.n_channels, 0))
         if self.finite_samples is not None and self.read_position + n > self.finite_samples:
             raise DaqmxStatus(
                 DAQmxErrors.SAMPLES_NOT_YET_AVAILABLE,
@@ -199,6 +202,8 @@ class AiAcquisition:
                 samps_per_chan_read=0,
             )
         if not self.realtime:
+            if self._pending is not None:
+                return self._take_pending(n)
             out = np.empty((self.n_channels, n))
             if not self._acquire_into(out):
                 raise self.error  # type: ignore[misc]
@@ -220,6 +225,27 @@ class AiAcquisition:
         out[:, first:] = self._ring[:, : n - first]
         self.read_position += n
         return out
+
+    def complete_finite(self) -> None:
+        """Fast pace: whoever waits for a finite acquisition to be done (WaitUntilTaskDone,
+        IsTaskDone, a done event) gets its clock run to the end at once; the samples then
+        wait in the buffer, as on the device once it is done."""
+        if self.realtime or self.finite_samples is None or self.error is not None:
+            return
+        missing = self.finite_samples - self.acquired
+        if missing <= 0:
+            return
+        block = np.empty((self.n_channels, missing))
+        if not self._acquire_into(block):
+            return
+        self._pending = block if self._pending is None else np.hstack([self._pending, block])
+
+    def _take_pending(self, n: int) -> np.ndarray:
+        assert self._pending is not None
+        out, rest = self._pending[:, :n], self._pending[:, n:]
+        self._pending = rest if rest.shape[1] else None
+        self.read_position += n
+        return np.ascontiguousarray(out)
 
     def samples_wanted(self, requested: int) -> int:
         """Resolve READ_ALL_AVAILABLE (-1) to a count: what is in the buffer now."""

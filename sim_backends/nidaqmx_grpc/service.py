@@ -23,7 +23,7 @@ from nidaqmx.constants import FillMode, TaskMode
 from nidaqmx.error_codes import DAQmxErrors
 from session_pb2 import Session
 
-from sim_backends.nidaqmx_grpc import attributes, raw_codes, waveforms
+from sim_backends.nidaqmx_grpc import attributes, events, raw_codes, waveforms
 from sim_backends.nidaqmx_grpc.errors import DaqmxStatus, error_string, not_modelled
 from sim_backends.nidaqmx_grpc.simulated_daq import SimulatedDaq
 
@@ -251,6 +251,36 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
     def WriteAnalogScalarF64(self, request, context):
         self.daq.write_analog_output(_task_name(request), [request.value], request.auto_start)
         return pb.WriteAnalogScalarF64Response()
+
+    # -- events -------------------------------------------------------------------------
+    def RegisterEveryNSamplesEvent(self, request, context):
+        name, n = _task_name(request), int(request.n_samples)
+        event_type = _enum(request, "every_n_samples_event_type")
+        events.register_every_n_samples(self.daq, name, event_type, n)
+        try:
+            for samples in events.every_n_samples_stream(self.daq, name, n, context):
+                yield pb.RegisterEveryNSamplesEventResponse(
+                    every_n_samples_event_type_raw=event_type, n_samples=samples
+                )
+        finally:  # a client that cancels without unregistering may register again
+            events.unregister(self.daq, name, events.EVERY_N_ACQUIRED)
+
+    def UnregisterEveryNSamplesEvent(self, request, context):
+        events.unregister(self.daq, _task_name(request), events.EVERY_N_ACQUIRED)
+        return pb.UnregisterEveryNSamplesEventResponse()
+
+    def RegisterDoneEvent(self, request, context):
+        name = _task_name(request)
+        events.register_done(self.daq, name)
+        try:
+            for status in events.done_stream(self.daq, name, context):
+                yield pb.RegisterDoneEventResponse(status=status)
+        finally:
+            events.unregister(self.daq, name, events.DONE)
+
+    def UnregisterDoneEvent(self, request, context):
+        events.unregister(self.daq, _task_name(request), events.DONE)
+        return pb.UnregisterDoneEventResponse()
 
     # -- watchdog -----------------------------------------------------------------------
     def CfgWatchdogCOExpirStates(self, request, context):

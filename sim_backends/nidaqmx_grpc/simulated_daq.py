@@ -323,10 +323,23 @@ class SimulatedDaq:
                 del self._reserved[resource]
         self._update_line()
 
+    def finished_run(self, task: SimTask) -> object | None:
+        """The run (start to stop) of a task if it has finished by itself, else None: what a
+        done event reports once per run."""
+        acquisition = task.acquisition
+        if task.kind == "ai" and isinstance(acquisition, AiAcquisition):
+            if acquisition.finite_samples is not None:
+                acquisition.complete_finite()
+                acquisition.sync()
+                return acquisition if acquisition.done else None
+        return None
+
     def is_done(self, task_name: str) -> bool:
         with self.lock:
             task = self.task(task_name)
             if task.kind == "ai" and task.acquisition is not None:
+                if isinstance(task.acquisition, AiAcquisition):
+                    task.acquisition.complete_finite()
                 task.acquisition.sync()
                 return task.acquisition.done
             return not task.running

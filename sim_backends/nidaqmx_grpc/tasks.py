@@ -61,6 +61,7 @@ class SimTask:
     running: bool = False
     input_buffer_samples: int | None = None  # set by input_buf_size / CfgInputBuffer
     acquisition: AiAcquisition | None = None
+    events: dict[str, int] = field(default_factory=dict)  # registered event -> its N (events.py)
     # watchdog tasks only
     watchdog_timeout_s: float = -1.0
     watchdog_states: dict[str, Level] = field(default_factory=dict)

@@ -1,0 +1,119 @@
+"""Every-N-samples and done events, delivered as the NI gRPC Device Server delivers them.
+
+Registering opens a server stream: the server first sends its initial metadata (the client
+waits for it to know the registration took), then one response per event, until the client
+unregisters (UnregisterEveryNSamplesEvent / UnregisterDoneEvent, then it cancels the
+stream) or the task is cleared. An error found at registration closes the stream with that
+error before any metadata, as server 2.2 and later do.
+
+When an event is due:
+- every N samples acquired into the buffer (AI): realtime, each time the sample clock has
+  acquired another N since start; fast, as soon as the reader has taken the previous N
+  (fast pace acquires only what is read, so the next N are always "there" once asked for);
+- done: when a finite task has finished (all its samples acquired, or its pulses
+  generated). An explicit stop discards pending events and sends none, as DAQmx does.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+
+import grpc
+from nidaqmx.constants import EveryNSamplesEventType
+from nidaqmx.error_codes import DAQmxErrors
+
+from sim_backends.nidaqmx_grpc.errors import DaqmxStatus, not_modelled
+from sim_backends.nidaqmx_grpc.simulated_daq import SimulatedDaq
+
+_POLL_S = 0.002
+EVERY_N_ACQUIRED = "every_n_acquired"
+DONE = "done"
+
+
+def register_every_n_samples(
+    daq: SimulatedDaq, task_name: str, event_type: int, n_samples: int
+) -> None:
+    with daq.lock:
+        task = daq.task(task_name)
+        if event_type != EveryNSamplesEventType.ACQUIRED_INTO_BUFFER.value:
+            raise not_modelled("every-N-samples-transferred events (buffered output)")
+        if task.kind != "ai":
+            raise DaqmxStatus(DAQmxErrors.EVERY_N_SAMPS_ACQ_INTO_BUFFER_NOT_FOR_OUTPUT)
+        if task.timing is None:
+            raise DaqmxStatus(
+                DAQmxErrors.EVERY_N_SAMPLES_EVENT_NOT_SUPPORTED_FOR_NON_BUFFERED_TASKS
+            )
+        if n_samples == 0:
+            raise DaqmxStatus(DAQmxErrors.EVERY_N_SAMPS_EVENT_INTERVAL_ZERO_NOT_SUPPORTED)
+        if EVERY_N_ACQUIRED in task.events:
+            raise DaqmxStatus(DAQmxErrors.EVERY_N_SAMPS_ACQ_INTO_BUFFER_EVENT_ALREADY_REGISTERED)
+        task.events[EVERY_N_ACQUIRED] = n_samples
+
+
+def register_done(daq: SimulatedDaq, task_name: str) -> None:
+    with daq.lock:
+        task = daq.task(task_name)
+        if DONE in task.events:
+            raise DaqmxStatus(DAQmxErrors.DONE_EVENT_ALREADY_REGISTERED)
+        task.events[DONE] = 0
+
+
+def unregister(daq: SimulatedDaq, task_name: str, event: str) -> None:
+    """Also called when a stream ends, perhaps after its task was cleared: no error then."""
+    with daq.lock:
+        task = daq.tasks.get(task_name)
+        if task is not None:
+            task.events.pop(event, None)
+
+
+def _registered(daq: SimulatedDaq, task_name: str, event: str):
+    """The task, if it still exists and the event is still registered on it."""
+    task = daq.tasks.get(task_name)
+    return task if task is not None and event in task.events else None
+
+
+def every_n_samples_stream(
+    daq: SimulatedDaq, task_name: str, n_samples: int, context: grpc.ServicerContext
+) -> Iterator[int]:
+    """Yields once per event, until unregistered, cleared or cancelled."""
+    context.send_initial_metadata(())
+    acquisition, sent = None, 0
+    while context.is_active():
+        with daq.lock:
+            task = _registered(daq, task_name, EVERY_N_ACQUIRED)
+            if task is None:
+                return
+            if task.acquisition is not acquisition:  # started anew: count from zero
+                acquisition, sent = task.acquisition, 0
+            due = False
+            if acquisition is not None and acquisition.error is None:
+                if acquisition.realtime:
+                    acquisition.sync()
+                    due = acquisition.acquired >= (sent + 1) * n_samples
+                else:
+                    due = acquisition.read_position >= sent * n_samples
+                if acquisition.finite_samples is not None:
+                    due = due and (sent + 1) * n_samples <= acquisition.finite_samples
+        if due:
+            sent += 1
+            yield n_samples
+        else:
+            time.sleep(_POLL_S)
+
+
+def done_stream(daq: SimulatedDaq, task_name: str, context: grpc.ServicerContext) -> Iterator[int]:
+    """Yields the task's status (0) once each time a run of the task finishes."""
+    context.send_initial_metadata(())
+    reported = None
+    while context.is_active():
+        with daq.lock:
+            task = _registered(daq, task_name, DONE)
+            if task is None:
+                return
+            run = daq.finished_run(task)
+        if run is not None and run is not reported:
+            reported = run
+            yield 0
+        else:
+            time.sleep(_POLL_S)
