@@ -34,9 +34,10 @@ REALTIME_PROGRAMS = (
     "client_leaves.py",
     "client_after.py",
     "events.py",
+    "counters.py",
 )
 # Fast pace: a read moves the world on at once; waiting for a finite task finishes it.
-FAST_PROGRAMS = ("events.py", "ai_hardware_timed.py")
+FAST_PROGRAMS = ("events.py", "ai_hardware_timed.py", "counters.py")
 
 
 def expected_output_v(duty: float, supply_v: float) -> float:
@@ -192,3 +193,24 @@ def test_fast_pace_finishes_a_finite_task_that_is_waited_for(fast):
     # fast pace acquires only what is read: nothing waits for READ_ALL_AVAILABLE
     assert out["continuous"]["all_available"] == 0
     assert out["continuous"]["block"] == 4000
+
+
+@pytest.mark.parametrize("pace", ["realtime", "fast"])
+def test_counter_input_measures_the_pwm_the_counter_output_makes(pace, request):
+    out = output_of(request.getfixturevalue(pace)[0], "counters")
+    # 30 kHz at 40 %: 100 MHz / 30 kHz = 3333 ticks per period, 1333 high and 2000 low
+    assert (out["high_ticks"], out["low_ticks"]) == (1333, 2000)
+    measured = out["by_frequency"]
+    assert measured["frequency"] == pytest.approx(100e6 / 3333, rel=1e-12)
+    assert measured["period"] == pytest.approx(3333e-8, rel=1e-9)
+    assert measured["high_time"] == pytest.approx(1333e-8, rel=1e-9)
+    assert measured["pulse"] == pytest.approx([100e6 / 3333, 1333 / 3333], rel=1e-9)
+    assert out["by_time_frequency"] == pytest.approx(20_000.0)  # 20 µs high + 30 µs low
+    assert out["by_ticks_frequency"] == pytest.approx(20_000.0)  # 1000 ticks of 20 MHz
+    # a finite train of 2000 pulses at 10 kHz lasts 0.2 s and is counted edge for edge
+    assert out["finite_done"] and out["edges_counted"] == 2000
+    if pace == "realtime":
+        assert 0.19 < out["finite_wait_s"] < 1.0
+    assert out["edges_term"] == "/Dev1/PFI3"  # ctr1 SOURCE, jumpered to ctr0's output
+    assert out["single_pulse_edges"] == 1
+    assert out["no_signal_error"] == -200474  # nothing on ctr2's gate: the read times out

@@ -20,7 +20,7 @@ from nidaqmx.constants import (
     SampleTimingType,
     UsageTypeAI,
     UsageTypeAO,
-    UsageTypeCO,
+    UsageTypeCI,
 )
 from nidaqmx.error_codes import DAQmxErrors
 from nidaqmx.utils import unflatten_channel_string
@@ -31,7 +31,7 @@ from sim_backends.nidaqmx_grpc.device import AO_MAX_UPDATE_RATE_HZ, DRIVER_VERSI
 from sim_backends.nidaqmx_grpc.errors import DaqmxStatus, not_modelled
 from sim_backends.nidaqmx_grpc.sample_clock import TIMEBASE_HZ, divisor_for
 from sim_backends.nidaqmx_grpc.simulated_daq import SimulatedDaq
-from sim_backends.nidaqmx_grpc.tasks import AiChannel, AoChannel, CoChannel, SimTask
+from sim_backends.nidaqmx_grpc.tasks import AiChannel, AoChannel, CiChannel, CoChannel, SimTask
 
 
 @dataclass
@@ -67,6 +67,7 @@ def _chan_type(t: Target) -> int:
         AiChannel: ChannelType.ANALOG_INPUT,
         AoChannel: ChannelType.ANALOG_OUTPUT,
         CoChannel: ChannelType.COUNTER_OUTPUT,
+        CiChannel: ChannelType.COUNTER_INPUT,
     }
     return kinds[type(channel)].value
 
@@ -104,6 +105,47 @@ def _ao_only(t: Target) -> AoChannel:
     if not isinstance(channel, AoChannel):
         raise not_modelled("this attribute on a non-AO channel")
     return channel
+
+
+def _ci_only(t: Target) -> CiChannel:
+    channel = t.one_channel()
+    if not isinstance(channel, CiChannel):
+        raise not_modelled("this attribute on a non-counter-input channel")
+    return channel
+
+
+def _ci_terminal(measurements: tuple[UsageTypeCI, ...]) -> tuple[Getter, Setter]:
+    """The terminal attribute of one kind of counter input (edges, frequency, ...)."""
+
+    def check(t: Target) -> CiChannel:
+        channel = _ci_only(t)
+        if UsageTypeCI(channel.measurement) not in measurements:
+            raise not_modelled("a terminal attribute of another counter measurement")
+        return channel
+
+    def getter(t: Target) -> str:
+        return check(t).terminal
+
+    def setter(t: Target, value: str) -> None:
+        for channel in t.channels():
+            if isinstance(channel, CiChannel):
+                channel.terminal = t.daq.device.resolve_terminal(value)
+
+    return getter, setter
+
+
+_EDGES_TERM = _ci_terminal((UsageTypeCI.COUNT_EDGES,))
+_FREQ_TERM = _ci_terminal((UsageTypeCI.FREQUENCY,))
+_PERIOD_TERM = _ci_terminal((UsageTypeCI.PERIOD,))
+_WIDTH_TERM = _ci_terminal((UsageTypeCI.PULSE_WIDTH_DIGITAL,))
+_PULSE_TERM = _ci_terminal(
+    (UsageTypeCI.PULSE_FREQ, UsageTypeCI.PULSE_TIME, UsageTypeCI.PULSE_TICKS)
+)
+
+
+def _co_spec(t: Target):
+    channel = _co_only(t)
+    return t.daq.pulse_spec(_task(t), channel)
 
 
 def _task(t: Target) -> SimTask:
@@ -228,7 +270,10 @@ GETTERS: dict[tuple[str, str], dict[int, Getter]] = {
         0x1097: lambda t: _ai_only(t).terminal_config,
         0x1764: _kind_value(_ai_only, ResolutionType.BITS.value),
         0x1108: _kind_value(_ao_only, UsageTypeAO.VOLTAGE.value),
-        0x18B5: _kind_value(_co_only, UsageTypeCO.PULSE_FREQUENCY.value),
+        0x18B5: lambda t: _co_only(t).usage,
+        0x18A0: lambda t: _ci_only(t).measurement,
+        0x697: lambda t: _ci_only(t).edge.value,
+        0x696: lambda t: _ci_only(t).direction.value,
         0x1170: lambda t: _co_only(t).idle_state.value,
         0x18D5: _kind_value(_co_only, FrequencyUnits.HZ.value),
     },
@@ -242,15 +287,31 @@ GETTERS: dict[tuple[str, str], dict[int, Getter]] = {
         0x1187: lambda t: _ao_only(t).min_v,
         0x1186: lambda t: _ao_only(t).max_v,
         0x1765: _kind_value(_ai_only, float(raw_codes.resolution_bits())),
+        0x18BA: lambda t: _co_spec(t).high_s,
+        0x18BB: lambda t: _co_spec(t).low_s,
+        0x18BC: lambda t: _co_only(t).initial_delay_s,
+        0x18B2: _kind_value(_ci_only, spec.TIMEBASE_HZ),
         0x182C: _kind_value(_ao_only, float(spec.AI_RESOLUTION_BITS)),  # 16-bit DACs too
     },
     ("Chan", "DoubleArray"): {
         0x1930: lambda t: raw_codes.scaling_coefficients(_ai_only(t).half_range_v),
     },
-    ("Chan", "UInt32"): {0x22DA: _kind_value(_ai_only, raw_codes.RAW_SAMPLE_BITS)},
+    ("Chan", "UInt32"): {
+        0x22DA: _kind_value(_ai_only, raw_codes.RAW_SAMPLE_BITS),
+        0x1169: lambda t: _co_spec(t).high_ticks,
+        0x1171: lambda t: _co_spec(t).low_ticks,
+        0x698: lambda t: _ci_only(t).initial_count,
+    },
     ("Chan", "String"): {
-        0x18F5: lambda t: getattr(t.one_channel(), "physical_channel", None) or _co_only(t).counter,
+        0x18F5: lambda t: (
+            getattr(t.one_channel(), "physical_channel", None) or t.one_channel().counter
+        ),
         0x18E1: lambda t: _co_only(t).output_terminal,
+        0x18C7: _EDGES_TERM[0],
+        0x18A2: _FREQ_TERM[0],
+        0x18A4: _PERIOD_TERM[0],
+        0x18AA: _WIDTH_TERM[0],
+        0x2F04: _PULSE_TERM[0],
     },
     ("Read", "UInt32"): {
         0x217B: lambda t: len(_task(t).channels),
@@ -293,6 +354,13 @@ GETTERS: dict[tuple[str, str], dict[int, Getter]] = {
 SETTERS: dict[tuple[str, str], dict[int, Setter]] = {
     ("Buffer", "UInt32"): {0x186C: _set_buffer},
     ("Chan", "Double"): {0x1176: _set_duty, 0x1178: _set_frequency},
+    ("Chan", "String"): {
+        0x18C7: _EDGES_TERM[1],
+        0x18A2: _FREQ_TERM[1],
+        0x18A4: _PERIOD_TERM[1],
+        0x18AA: _WIDTH_TERM[1],
+        0x2F04: _PULSE_TERM[1],
+    },
 }
 
 

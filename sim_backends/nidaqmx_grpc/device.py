@@ -96,6 +96,17 @@ class SimulatedUsb6361:
         index = self.co_physical_channels.index(counter)
         return f"/{self.name}/PFI{_COUNTER_DEFAULT_PFI + index}"
 
+    def resolve_terminal(self, terminal: str) -> str:
+        """ "/Dev1/PFI3" style, checked against the device's terminals (-200170 if absent)."""
+        name = "/" + terminal.strip().strip("/")
+        counters = [f"/{self.name}/Ctr{i}InternalOutput" for i in range(spec.COUNTERS)]
+        if name not in self.terminals and name not in counters:
+            raise DaqmxStatus(
+                DAQmxErrors.PHYSICAL_CHAN_DOES_NOT_EXIST,
+                f"Terminal {terminal!r} does not exist on the {self.product_type}.",
+            )
+        return name
+
     def resolve(self, channel_string: str, kind: str) -> list[str]:
         """Physical channel names of one kind ("ai", "ao", "ctr"), each checked to exist."""
         known = {

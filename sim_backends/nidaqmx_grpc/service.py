@@ -19,11 +19,11 @@ from typing import Any
 import numpy as np
 from nidaqmx._stubs import nidaqmx_pb2 as pb
 from nidaqmx._stubs import nidaqmx_pb2_grpc as pb_grpc
-from nidaqmx.constants import FillMode, TaskMode
+from nidaqmx.constants import FillMode, TaskMode, UsageTypeCI
 from nidaqmx.error_codes import DAQmxErrors
 from session_pb2 import Session
 
-from sim_backends.nidaqmx_grpc import attributes, events, raw_codes, waveforms
+from sim_backends.nidaqmx_grpc import attributes, counter_inputs, events, raw_codes, waveforms
 from sim_backends.nidaqmx_grpc.errors import DaqmxStatus, error_string, not_modelled
 from sim_backends.nidaqmx_grpc.simulated_daq import SimulatedDaq
 
@@ -151,6 +151,88 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
         )
         return pb.CreateCOPulseChanFreqResponse()
 
+    def CreateCOPulseChanTime(self, request, context):
+        self.daq.add_co_pulse_time_channel(
+            _task_name(request),
+            request.counter,
+            request.name_to_assign_to_channel,
+            _enum(request, "units"),
+            _enum(request, "idle_state"),
+            request.initial_delay,
+            request.low_time,
+            request.high_time,
+        )
+        return pb.CreateCOPulseChanTimeResponse()
+
+    def CreateCOPulseChanTicks(self, request, context):
+        self.daq.add_co_pulse_ticks_channel(
+            _task_name(request),
+            request.counter,
+            request.name_to_assign_to_channel,
+            request.source_terminal,
+            _enum(request, "idle_state"),
+            int(request.initial_delay),
+            int(request.low_ticks),
+            int(request.high_ticks),
+        )
+        return pb.CreateCOPulseChanTicksResponse()
+
+    def CreateCICountEdgesChan(self, request, context):
+        self.daq.add_ci_channel(
+            _task_name(request),
+            request.counter,
+            request.name_to_assign_to_channel,
+            UsageTypeCI.COUNT_EDGES,
+            edge=_enum(request, "edge"),
+            initial_count=int(request.initial_count),
+            direction=_enum(request, "count_direction"),
+        )
+        return pb.CreateCICountEdgesChanResponse()
+
+    def _ci_measurement(self, request, measurement: UsageTypeCI, **extra) -> None:
+        self.daq.add_ci_channel(
+            _task_name(request),
+            request.counter,
+            request.name_to_assign_to_channel,
+            measurement,
+            units=_enum(request, "units"),
+            custom_scale=getattr(request, "custom_scale_name", ""),
+            **extra,
+        )
+
+    def CreateCIFreqChan(self, request, context):
+        self._ci_measurement(
+            request,
+            UsageTypeCI.FREQUENCY,
+            edge=_enum(request, "edge"),
+            method=_enum(request, "meas_method"),
+        )
+        return pb.CreateCIFreqChanResponse()
+
+    def CreateCIPeriodChan(self, request, context):
+        self._ci_measurement(
+            request,
+            UsageTypeCI.PERIOD,
+            edge=_enum(request, "edge"),
+            method=_enum(request, "meas_method"),
+        )
+        return pb.CreateCIPeriodChanResponse()
+
+    def CreateCIPulseWidthChan(self, request, context):
+        self._ci_measurement(
+            request, UsageTypeCI.PULSE_WIDTH_DIGITAL, edge=_enum(request, "starting_edge")
+        )
+        return pb.CreateCIPulseWidthChanResponse()
+
+    def CreateCIPulseChanFreq(self, request, context):
+        self.daq.add_ci_channel(
+            _task_name(request),
+            request.counter,
+            request.name_to_assign_to_channel,
+            UsageTypeCI.PULSE_FREQ,
+        )
+        return pb.CreateCIPulseChanFreqResponse()
+
     def CfgSampClkTiming(self, request, context):
         self.daq.cfg_samp_clk_timing(
             _task_name(request),
@@ -225,6 +307,53 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
             read_array=np.ascontiguousarray(codes.T, dtype="<i2").tobytes(),
             samps_read=n * channels,
             num_bytes_per_samp=bytes_per_sample,
+        )
+
+    def _read_counter(self, request, samples: int) -> np.ndarray:
+        return counter_inputs.read(self.daq, _task_name(request), samples, request.timeout)
+
+    def ReadCounterF64Ex(self, request, context):
+        values = self._read_counter(request, int(request.num_samps_per_chan))[0]
+        if _enum(request, "fill_mode") == FillMode.GROUP_BY_SCAN_NUMBER.value:
+            values = values.T
+        return pb.ReadCounterF64ExResponse(
+            read_array=values.ravel().tolist(), samps_per_chan_read=values.shape[-1]
+        )
+
+    def ReadCounterF64(self, request, context):
+        values = self._read_counter(request, int(request.num_samps_per_chan))[0]
+        return pb.ReadCounterF64Response(
+            read_array=values.ravel().tolist(), samps_per_chan_read=values.shape[-1]
+        )
+
+    def ReadCounterScalarF64(self, request, context):
+        return pb.ReadCounterScalarF64Response(value=float(self._read_counter(request, 1)[0, 0, 0]))
+
+    def ReadCounterScalarU32(self, request, context):
+        return pb.ReadCounterScalarU32Response(value=int(self._read_counter(request, 1)[0, 0, 0]))
+
+    def ReadCtrFreq(self, request, context):
+        first, second = self._read_counter(request, int(request.num_samps_per_chan))
+        return pb.ReadCtrFreqResponse(
+            read_array_frequency=first.ravel().tolist(),
+            read_array_duty_cycle=second.ravel().tolist(),
+            samps_per_chan_read=first.shape[-1],
+        )
+
+    def ReadCtrTime(self, request, context):
+        first, second = self._read_counter(request, int(request.num_samps_per_chan))
+        return pb.ReadCtrTimeResponse(
+            read_array_high_time=first.ravel().tolist(),
+            read_array_low_time=second.ravel().tolist(),
+            samps_per_chan_read=first.shape[-1],
+        )
+
+    def ReadCtrTicks(self, request, context):
+        first, second = self._read_counter(request, int(request.num_samps_per_chan))
+        return pb.ReadCtrTicksResponse(
+            read_array_high_ticks=first.astype(int).ravel().tolist(),
+            read_array_low_ticks=second.astype(int).ravel().tolist(),
+            samps_per_chan_read=first.shape[-1],
         )
 
     def WriteCtrFreqScalar(self, request, context):

@@ -29,7 +29,10 @@ from nidaqmx.constants import (
 )
 from nidaqmx.error_codes import DAQmxErrors
 
-from sim_backends.nidaqmx_grpc import channels  # module: never shadow it with a local
+from sim_backends.nidaqmx_grpc import (
+    channels,  # module: never shadow it with a local
+    counter_channels,
+)
 from sim_backends.nidaqmx_grpc.acquisition import (
     AiAcquisition,
     default_buffer_samples,
@@ -38,6 +41,7 @@ from sim_backends.nidaqmx_grpc.acquisition import (
 from sim_backends.nidaqmx_grpc.device import SimulatedUsb6361
 from sim_backends.nidaqmx_grpc.errors import DaqmxStatus, not_modelled
 from sim_backends.nidaqmx_grpc.on_demand import MAX_CATCH_UP_S, OnDemandAi
+from sim_backends.nidaqmx_grpc.pulse_trains import PulseSpec, PulseTrains, ticks_for
 from sim_backends.nidaqmx_grpc.sample_clock import SampleClock
 from sim_backends.nidaqmx_grpc.tasks import (
     CoChannel,
@@ -75,6 +79,8 @@ class SimulatedDaq:
         self._line_duty: float | None = None
         # realtime: the wall time at which the world stood at a given sample (on-demand AI)
         self._wall_anchor = (time.monotonic(), world.sample_index)
+        self._created_s = time.monotonic()
+        self.trains = PulseTrains()  # what the counter outputs generated (pulse_trains.py)
         self._update_line()
 
     # -- task lifecycle -----------------------------------------------------------------
@@ -169,6 +175,25 @@ class SimulatedDaq:
         """Arguments as CreateCOPulseChanFreq (channels.co_pulse_frequency_channels)."""
         self._add(task_name, "co", channels.co_pulse_frequency_channels, *args)
 
+    def _add_counter(self, task_name: str, kind: str, make, *args, **kwargs) -> None:
+        with self.lock:
+            task = self.task(task_name)
+            new = make(self.device, *args, **kwargs)
+            self._claim_kind(task, kind)
+            task.channels.extend(new)
+
+    def add_co_pulse_time_channel(self, task_name: str, *args) -> None:
+        """Arguments as CreateCOPulseChanTime (counter_channels.co_pulse_time_channels)."""
+        self._add_counter(task_name, "co", counter_channels.co_pulse_time_channels, *args)
+
+    def add_co_pulse_ticks_channel(self, task_name: str, *args) -> None:
+        """Arguments as CreateCOPulseChanTicks (counter_channels.co_pulse_ticks_channels)."""
+        self._add_counter(task_name, "co", counter_channels.co_pulse_ticks_channels, *args)
+
+    def add_ci_channel(self, task_name: str, *args, **kwargs) -> None:
+        """A counter input (counter_channels.ci_channels)."""
+        self._add_counter(task_name, "ci", counter_channels.ci_channels, *args, **kwargs)
+
     # -- timing -------------------------------------------------------------------------
     def cfg_samp_clk_timing(
         self, task_name: str, rate_hz: float, source: str, sample_mode: int, samps_per_chan: int
@@ -196,8 +221,10 @@ class SimulatedDaq:
             mode = channels.enum_value(AcquisitionType, sample_mode, "sample mode")
             if task.kind != "co":
                 raise not_modelled(f"implicit timing on a {task.kind or 'empty'} task")
-            if mode != AcquisitionType.CONTINUOUS:
-                raise not_modelled("finite pulse trains (only continuous PWM is modelled)")
+            if mode not in (AcquisitionType.CONTINUOUS, AcquisitionType.FINITE):
+                raise not_modelled(f"{mode.name} pulse generation")
+            if mode == AcquisitionType.FINITE and samps_per_chan < 1:
+                raise channels.invalid(f"A finite pulse train of {samps_per_chan} pulses.")
             task.timing = Timing(None, mode, samps_per_chan)
 
     def set_input_buffer(self, task_name: str, samples: int) -> None:
@@ -211,7 +238,7 @@ class SimulatedDaq:
     def _resources(self, task: SimTask) -> list[str]:
         if task.kind == "ai":
             return [f"{self.device.name}/ai (the AI timing engine)"]
-        if task.kind == "co":
+        if task.kind in ("co", "ci"):
             return [c.counter for c in task.channels]
         if task.kind == "ao":
             return [c.physical_channel for c in task.channels]
@@ -254,8 +281,8 @@ class SimulatedDaq:
             raise DaqmxStatus(DAQmxErrors.CAN_NOT_PERFORM_OP_WHEN_NO_CHANS_IN_TASK)
         if task.kind == "ai":
             self._check_ai_rate(task)
-        if task.kind == "co" and task.timing is None:
-            raise not_modelled("a single pulse (no cfg_implicit_timing)")
+        if task.kind == "ci" and task.timing is not None:
+            raise not_modelled("buffered (sample-clocked or implicit) counter input")
         if task.kind == "ao" and task.timing is not None:
             raise not_modelled("buffered (sample-clocked) analog output")
 
@@ -277,6 +304,7 @@ class SimulatedDaq:
             self._reset_watchdog(task)
         self._sync_running_ai()
         task.running = True
+        task.started_s = self.device_time_s()
         self._update_line()
 
     def _new_acquisition(self, task: SimTask) -> AiAcquisition | OnDemandAi:
@@ -326,6 +354,8 @@ class SimulatedDaq:
     def finished_run(self, task: SimTask) -> object | None:
         """The run (start to stop) of a task if it has finished by itself, else None: what a
         done event reports once per run."""
+        if task.kind == "co" and task.running:
+            return (task.name, task.started_s) if self._co_finished(task, waited=True) else None
         acquisition = task.acquisition
         if task.kind == "ai" and isinstance(acquisition, AiAcquisition):
             if acquisition.finite_samples is not None:
@@ -337,12 +367,89 @@ class SimulatedDaq:
     def is_done(self, task_name: str) -> bool:
         with self.lock:
             task = self.task(task_name)
+            if task.kind == "co" and task.running:
+                return self._co_finished(task, waited=True)
             if task.kind == "ai" and task.acquisition is not None:
                 if isinstance(task.acquisition, AiAcquisition):
                     task.acquisition.complete_finite()
                 task.acquisition.sync()
                 return task.acquisition.done
             return not task.running
+
+    # -- counters -----------------------------------------------------------------------
+    def device_time_s(self) -> float:
+        """The clock counters run on: wall time in realtime pace, world time in fast pace."""
+        if self.pace == "realtime":
+            return time.monotonic() - self._created_s
+        return self.world.time_s
+
+    def pulse_spec(self, task: SimTask, channel: CoChannel) -> PulseSpec:
+        high, low = ticks_for(channel.frequency_hz, channel.duty_cycle)
+        pulses = None
+        if task.timing is None:
+            pulses = 1  # no implicit timing: a single pulse
+        elif task.timing.sample_mode == AcquisitionType.FINITE:
+            pulses = task.timing.samps_per_chan
+        return PulseSpec(high, low, channel.initial_delay_s, pulses)
+
+    def _co_finished(self, task: SimTask, *, waited: bool = False) -> bool:
+        """A running finite train has made all its pulses. Fast pace: waiting for one moves
+        the world on to its end at once, as waiting for a finite acquisition does."""
+        if task.timing is not None and task.timing.sample_mode == AcquisitionType.CONTINUOUS:
+            return False
+        if waited and self.pace == "fast":
+            ends = [self.trains.end_s(c.counter) for c in task.channels]
+            self._advance_world_to(max(ends))
+        now = self.device_time_s()
+        return all(self.trains.finished(c.counter, now) for c in task.channels)
+
+    def _advance_world_to(self, time_s: float) -> None:
+        """Fast pace: move the world on (no signal recorded) up to a moment, at most
+        MAX_CATCH_UP_S ahead (a long train would otherwise cost its whole simulation)."""
+        if not math.isfinite(time_s):
+            return
+        seconds = min(time_s - self.world.time_s, MAX_CATCH_UP_S * 30)
+        samples = math.ceil(seconds * self.world.sample_rate_hz) if seconds > 0 else 0
+        for piece in world_pieces(samples):
+            self._advance_world(np.empty((0, piece)), ())
+        self._update_line()
+
+    def _update_trains(self) -> None:
+        now = self.device_time_s()
+        generating: dict[str, PulseSpec] = {}
+        for task in self.tasks.values():
+            if task.kind == "co" and task.running:
+                if self._forced_by_watchdog(task):
+                    continue
+                for channel in task.channels:
+                    generating[channel.counter] = self.pulse_spec(task, channel)
+        for counter in self.device.co_physical_channels:
+            self.trains.set(counter, generating.get(counter), now)
+
+    def _forced_by_watchdog(self, task: SimTask) -> bool:
+        return any(
+            other.kind == "watchdog"
+            and other.watchdog_expired
+            and c.counter in other.watchdog_states
+            for other in self.tasks.values()
+            for c in task.channels
+        )
+
+    def counter_driving(self, terminal: str) -> str | None:
+        """Which counter's output reaches a terminal: directly (its output PFI or its
+        internal output) or through a jumper of the wiring."""
+        terminal = "/" + terminal.strip("/")
+        terminal = self.wiring.jumpers.get(terminal, terminal)
+        for counter in self.device.co_physical_channels:
+            index = counter.rsplit("ctr", 1)[1]
+            if terminal == f"/{self.device.name}/Ctr{index}InternalOutput":
+                return counter
+        for task in self.tasks.values():
+            if task.kind == "co":
+                for channel in task.channels:
+                    if channel.output_terminal == terminal:
+                        return channel.counter
+        return None
 
     # -- the world ----------------------------------------------------------------------
     def world_lag_samples(self) -> int:
@@ -408,13 +515,14 @@ class SimulatedDaq:
             if channel.counter == counter
         ]
         for task, channel in configured:
-            if task.running:
+            if task.running and not self._co_finished(task):
                 return channel.duty_cycle
         for _task, channel in configured:  # stopped but not cleared: the line idles
             return 1.0 if channel.idle_state == Level.HIGH else 0.0
         return 0.0  # an unreserved PFI line floats; the MOSFET's gate resistor pulls it low
 
     def _update_line(self) -> None:
+        self._update_trains()
         duty = self._compressor_line_duty()
         if duty != self._line_duty:
             self._line_duty = duty

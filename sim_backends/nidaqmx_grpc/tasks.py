@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from nidaqmx.constants import AcquisitionType, Level
+from nidaqmx.constants import AcquisitionType, CountDirection, Edge, Level, UsageTypeCO
 
 from sim_backends.nidaqmx_grpc.acquisition import AiAcquisition
 
@@ -42,6 +42,18 @@ class CoChannel:
     idle_state: Level
     initial_delay_s: float
     output_terminal: str
+    usage: int = UsageTypeCO.PULSE_FREQUENCY.value  # how it was specified: freq, time, ticks
+
+
+@dataclass
+class CiChannel:
+    virtual_name: str
+    counter: str
+    measurement: int  # UsageTypeCI value
+    terminal: str  # the PFI (or internal terminal) it reads
+    edge: Edge
+    initial_count: int
+    direction: CountDirection
 
 
 @dataclass
@@ -55,13 +67,14 @@ class Timing:
 class SimTask:
     name: str
     owner: str = ""  # the creating client's connection ("ipv4:host:port"), for leases
-    kind: str | None = None  # "ai", "ao", "co", "watchdog"
+    kind: str | None = None  # "ai", "ao", "co", "ci", "do", "di", "watchdog"
     channels: list = field(default_factory=list)
     timing: Timing | None = None
     running: bool = False
     input_buffer_samples: int | None = None  # set by input_buf_size / CfgInputBuffer
     acquisition: AiAcquisition | None = None
     events: dict[str, int] = field(default_factory=dict)  # registered event -> its N (events.py)
+    started_s: float = 0.0  # device clock at start (counter inputs count from here)
     # watchdog tasks only
     watchdog_timeout_s: float = -1.0
     watchdog_states: dict[str, Level] = field(default_factory=dict)

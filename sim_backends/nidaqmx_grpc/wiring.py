@@ -1,7 +1,8 @@
 """Which terminal of the simulated USB-6361 is wired to what in the simulated world.
 
 The rig's wiring (docs/nidaqmx-sim.md): the MPXV5050GP output on ai0, its supply on ai1,
-the optical pickup on ai2, and the pump driver's gate on ctr0's output. An analog input
+the optical pickup on ai2, and the pump driver's gate on ctr0's output, which is also
+jumpered back to ctr1's inputs so a script can measure the PWM it sets. An analog input
 that is not wired here is refused rather than invented (the real one would read a floating
 input); a counter that is not wired generates into nothing, which is harmless and modelled.
 """
@@ -21,12 +22,22 @@ def _default_inputs() -> dict[str, str]:
     }
 
 
+def _default_jumpers() -> dict[str, str]:
+    return {
+        "/Dev1/PFI3": "/Dev1/PFI12",  # ctr1 SOURCE <- ctr0 out (the pump PWM), edge counting
+        "/Dev1/PFI4": "/Dev1/PFI12",  # ctr1 GATE <- ctr0 out, frequency and pulse width
+        "/Dev1/PFI0": "/Dev1/port0/line0",  # a trigger line a script can drive
+    }
+
+
 @dataclass(frozen=True)
 class Wiring:
     analog_inputs: dict[str, str] = field(default_factory=_default_inputs)
     """Physical AI channel -> world signal (names from sim_backends.world.SIGNALS)."""
     compressor_counter: str = "Dev1/ctr0"
     """The counter whose output drives the pump (world.set_compressor_duty)."""
+    jumpers: dict[str, str] = field(default_factory=_default_jumpers)
+    """Wires between terminals: input terminal -> the terminal that drives it."""
 
     def __post_init__(self) -> None:
         for channel, signal in self.analog_inputs.items():
@@ -35,7 +46,8 @@ class Wiring:
 
     def describe(self) -> str:
         inputs = ", ".join(f"{ch} = {sig}" for ch, sig in self.analog_inputs.items())
-        return f"{inputs}; {self.compressor_counter} = compressor PWM"
+        jumpers = ", ".join(f"{a} <- {b}" for a, b in self.jumpers.items())
+        return f"{inputs}; {self.compressor_counter} = compressor PWM; jumpers {jumpers}"
 
 
 DEFAULT_WIRING = Wiring()
