@@ -35,6 +35,7 @@ REALTIME_PROGRAMS = (
     "client_after.py",
     "events.py",
     "counters.py",
+    "digital_io.py",
 )
 # Fast pace: a read moves the world on at once; waiting for a finite task finishes it.
 FAST_PROGRAMS = ("events.py", "ai_hardware_timed.py", "counters.py")
@@ -214,3 +215,12 @@ def test_counter_input_measures_the_pwm_the_counter_output_makes(pace, request):
     assert out["edges_term"] == "/Dev1/PFI3"  # ctr1 SOURCE, jumpered to ctr0's output
     assert out["single_pulse_edges"] == 1
     assert out["no_signal_error"] == -200474  # nothing on ctr2's gate: the read times out
+
+
+def test_digital_lines_and_ports_read_back_what_was_written(realtime):
+    out = output_of(realtime[0], "digital_io")
+    assert out["lines_back"] == [True, False, True, True]
+    assert out["do_booleans_per_chan"] == 1
+    assert out["port_back"] == 0xA5  # bit n is port0/line n
+    assert out["pfi0_low_high"] == [False, True]  # PFI0 (port1/line0) is wired to port0/line0
+    assert out["port3_error"] == -200170  # a USB-6361 has ports 0..2

@@ -28,6 +28,7 @@ from nidaqmx.utils import unflatten_channel_string
 from drivers import usb6361_spec as spec
 from sim_backends.nidaqmx_grpc import raw_codes
 from sim_backends.nidaqmx_grpc.device import AO_MAX_UPDATE_RATE_HZ, DRIVER_VERSION
+from sim_backends.nidaqmx_grpc.digital import DigitalChannel
 from sim_backends.nidaqmx_grpc.errors import DaqmxStatus, not_modelled
 from sim_backends.nidaqmx_grpc.sample_clock import TIMEBASE_HZ, divisor_for
 from sim_backends.nidaqmx_grpc.simulated_daq import SimulatedDaq
@@ -69,6 +70,8 @@ def _chan_type(t: Target) -> int:
         CoChannel: ChannelType.COUNTER_OUTPUT,
         CiChannel: ChannelType.COUNTER_INPUT,
     }
+    if isinstance(channel, DigitalChannel):
+        return (ChannelType.DIGITAL_OUTPUT if channel.output else ChannelType.DIGITAL_INPUT).value
     return kinds[type(channel)].value
 
 
@@ -146,6 +149,11 @@ _PULSE_TERM = _ci_terminal(
 def _co_spec(t: Target):
     channel = _co_only(t)
     return t.daq.pulse_spec(_task(t), channel)
+
+
+def _most_lines(t: Target) -> int:
+    """di/do_num_booleans_per_chan: the most lines any channel of the task has."""
+    return max((len(getattr(c, "lines", [])) for c in _task(t).channels), default=0)
 
 
 def _task(t: Target) -> SimTask:
@@ -315,6 +323,7 @@ GETTERS: dict[tuple[str, str], dict[int, Getter]] = {
     },
     ("Read", "UInt32"): {
         0x217B: lambda t: len(_task(t).channels),
+        0x217C: lambda t: _most_lines(t),
         0x1223: lambda t: t.daq.available(_task(t).name),
         0x31E8: _default_read_count,
     },
@@ -322,7 +331,10 @@ GETTERS: dict[tuple[str, str], dict[int, Getter]] = {
         0x192A: _acquired,
         0x1221: lambda t: 0 if _task(t).acquisition is None else _task(t).acquisition.read_position,
     },
-    ("Write", "UInt32"): {0x217E: lambda t: len(_task(t).channels)},
+    ("Write", "UInt32"): {
+        0x217E: lambda t: len(_task(t).channels),
+        0x217F: lambda t: _most_lines(t),
+    },
     ("Read", "String"): {0x1823: lambda t: _task(t).channel_names()},
     ("Read", "Int32"): {0x1211: lambda t: OverwriteMode.DO_NOT_OVERWRITE_UNREAD_SAMPLES.value},
     ("Read", "Bool"): {0x1215: lambda t: False},

@@ -23,7 +23,14 @@ from nidaqmx.constants import FillMode, TaskMode, UsageTypeCI
 from nidaqmx.error_codes import DAQmxErrors
 from session_pb2 import Session
 
-from sim_backends.nidaqmx_grpc import attributes, counter_inputs, events, raw_codes, waveforms
+from sim_backends.nidaqmx_grpc import (
+    attributes,
+    counter_inputs,
+    digital,
+    events,
+    raw_codes,
+    waveforms,
+)
 from sim_backends.nidaqmx_grpc.errors import DaqmxStatus, error_string, not_modelled
 from sim_backends.nidaqmx_grpc.simulated_daq import SimulatedDaq
 
@@ -233,6 +240,26 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
         )
         return pb.CreateCIPulseChanFreqResponse()
 
+    def CreateDOChan(self, request, context):
+        self.daq.add_digital_channels(
+            _task_name(request),
+            request.lines,
+            request.name_to_assign_to_lines,
+            _enum(request, "line_grouping"),
+            output=True,
+        )
+        return pb.CreateDOChanResponse()
+
+    def CreateDIChan(self, request, context):
+        self.daq.add_digital_channels(
+            _task_name(request),
+            request.lines,
+            request.name_to_assign_to_lines,
+            _enum(request, "line_grouping"),
+            output=False,
+        )
+        return pb.CreateDIChanResponse()
+
     def CfgSampClkTiming(self, request, context):
         self.daq.cfg_samp_clk_timing(
             _task_name(request),
@@ -410,6 +437,62 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
     def UnregisterDoneEvent(self, request, context):
         events.unregister(self.daq, _task_name(request), events.DONE)
         return pb.UnregisterDoneEventResponse()
+
+    # -- digital I/O --------------------------------------------------------------------
+    def _channel_lines(self, request) -> list[int]:
+        return [len(c.lines) for c in self.daq.task(_task_name(request)).channels]
+
+    def _check_one_sample(self, request) -> None:
+        if request.num_samps_per_chan != 1:
+            raise not_modelled("hardware-timed digital output (more than one sample per write)")
+
+    def WriteDigitalLines(self, request, context):
+        self._check_one_sample(request)
+        flat = [b != 0 for b in bytes(request.write_array)]
+        levels, start = [], 0
+        for count in self._channel_lines(request):
+            levels.append(flat[start : start + count])
+            start += count
+        written = self.daq.write_digital(_task_name(request), levels, request.auto_start)
+        return pb.WriteDigitalLinesResponse(samps_per_chan_written=written)
+
+    def _write_integers(self, request, values: list[int]) -> int:
+        counts = self._channel_lines(request)
+        levels = [digital.unpack(int(v), n) for v, n in zip(values, counts, strict=True)]
+        return self.daq.write_digital(_task_name(request), levels, request.auto_start)
+
+    def WriteDigitalU32(self, request, context):
+        self._check_one_sample(request)
+        written = self._write_integers(request, list(request.write_array))
+        return pb.WriteDigitalU32Response(samps_per_chan_written=written)
+
+    def WriteDigitalU8(self, request, context):
+        self._check_one_sample(request)
+        written = self._write_integers(request, list(bytes(request.write_array)))
+        return pb.WriteDigitalU8Response(samps_per_chan_written=written)
+
+    def WriteDigitalScalarU32(self, request, context):
+        self._write_integers(request, [request.value])
+        return pb.WriteDigitalScalarU32Response()
+
+    def ReadDigitalLines(self, request, context):
+        levels = self.daq.read_digital(_task_name(request))
+        flat = bytes(int(level) for channel in levels for level in channel)
+        return pb.ReadDigitalLinesResponse(
+            read_array=flat, samps_per_chan_read=1, num_bytes_per_samp=max(map(len, levels))
+        )
+
+    def ReadDigitalU32(self, request, context):
+        values = [digital.pack(c) for c in self.daq.read_digital(_task_name(request))]
+        return pb.ReadDigitalU32Response(read_array=values, samps_per_chan_read=1)
+
+    def ReadDigitalU8(self, request, context):
+        values = bytes(digital.pack(c) & 0xFF for c in self.daq.read_digital(_task_name(request)))
+        return pb.ReadDigitalU8Response(read_array=values, samps_per_chan_read=1)
+
+    def ReadDigitalScalarU32(self, request, context):
+        channels = self.daq.read_digital(_task_name(request))
+        return pb.ReadDigitalScalarU32Response(value=digital.pack(channels[0]))
 
     # -- watchdog -----------------------------------------------------------------------
     def CfgWatchdogCOExpirStates(self, request, context):

@@ -32,6 +32,7 @@ from nidaqmx.error_codes import DAQmxErrors
 from sim_backends.nidaqmx_grpc import (
     channels,  # module: never shadow it with a local
     counter_channels,
+    digital,
 )
 from sim_backends.nidaqmx_grpc.acquisition import (
     AiAcquisition,
@@ -81,6 +82,7 @@ class SimulatedDaq:
         self._wall_anchor = (time.monotonic(), world.sample_index)
         self._created_s = time.monotonic()
         self.trains = PulseTrains()  # what the counter outputs generated (pulse_trains.py)
+        self.digital_levels: dict[str, bool] = {}  # DO line -> the level it drives
         self._update_line()
 
     # -- task lifecycle -----------------------------------------------------------------
@@ -190,6 +192,15 @@ class SimulatedDaq:
         """Arguments as CreateCOPulseChanTicks (counter_channels.co_pulse_ticks_channels)."""
         self._add_counter(task_name, "co", counter_channels.co_pulse_ticks_channels, *args)
 
+    def add_digital_channels(
+        self, task_name: str, lines: str, name: str, grouping: int, *, output: bool
+    ) -> None:
+        """CreateDOChan / CreateDIChan (digital.digital_channels)."""
+        kind = "do" if output else "di"
+        self._add_counter(
+            task_name, kind, digital.digital_channels, lines, name, grouping, output=output
+        )
+
     def add_ci_channel(self, task_name: str, *args, **kwargs) -> None:
         """A counter input (counter_channels.ci_channels)."""
         self._add_counter(task_name, "ci", counter_channels.ci_channels, *args, **kwargs)
@@ -242,6 +253,10 @@ class SimulatedDaq:
             return [c.counter for c in task.channels]
         if task.kind == "ao":
             return [c.physical_channel for c in task.channels]
+        if task.kind == "do":
+            return [line for c in task.channels for line in c.lines]
+        if task.kind == "di":
+            return []  # inputs reserve nothing: any number of tasks may read a line
         return [f"{self.device.name} watchdog timer"]
 
     def start(self, task_name: str) -> None:
@@ -274,6 +289,7 @@ class SimulatedDaq:
                 if task.running:
                     self._stop(task)
                 task.watchdog_expired = False
+            self.digital_levels.clear()  # a reset returns the lines to inputs
             self._update_line()
 
     def _check_startable(self, task: SimTask) -> None:
@@ -670,6 +686,44 @@ class SimulatedDaq:
             for channel, value in zip(task.channels, values, strict=True):
                 self.ao_voltages[channel.physical_channel] = float(value)
             return 1
+
+    # -- digital I/O --------------------------------------------------------------------
+    def write_digital(self, task_name: str, levels: list[list[bool]], auto_start: bool) -> int:
+        """One sample per channel: levels[i] are channel i's lines, in bit order."""
+        with self.lock:
+            task = self.task(task_name)
+            if task.kind != "do":
+                raise DaqmxStatus(DAQmxErrors.INVALID_TASK, f"{task_name!r} has no DO channels.")
+            if task.timing is not None:
+                raise not_modelled("hardware-timed digital output")
+            if not task.running:
+                if not auto_start:
+                    raise not_modelled("digital values written before start without auto_start")
+                self._start(task)
+            for channel, values in zip(task.channels, levels, strict=True):
+                for line, level in zip(channel.lines, values, strict=True):
+                    self.digital_levels[line] = bool(level)
+            return 1
+
+    def read_digital(self, task_name: str) -> list[list[bool]]:
+        """Each channel's lines now, in bit order (software-timed: one sample)."""
+        with self.lock:
+            task = self.task(task_name)
+            if task.kind not in ("di", "do"):
+                raise DaqmxStatus(DAQmxErrors.INVALID_TASK, f"{task_name!r} has no DI channels.")
+            if task.timing is not None:
+                raise not_modelled("hardware-timed digital input")
+            return [[self.line_level(line) for line in c.lines] for c in task.channels]
+
+    def line_level(self, line: str) -> bool:
+        """What a digital line reads: its own DO level, else what the wiring connects to
+        it, else 0 (nothing drives it)."""
+        if line in self.digital_levels:
+            return self.digital_levels[line]
+        pfi = digital.pfi_of_line(self.device, line)
+        source = self.wiring.jumpers.get(pfi) if pfi is not None else None
+        driving = digital.line_of_terminal(self.device, source) if source else None
+        return self.digital_levels.get(driving, False) if driving else False
 
     # -- watchdog -----------------------------------------------------------------------
     def configure_watchdog_co(self, task_name: str, channel_names: str, states: list[int]) -> None:
