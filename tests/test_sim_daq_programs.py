@@ -36,6 +36,7 @@ REALTIME_PROGRAMS = (
     "events.py",
     "counters.py",
     "digital_io.py",
+    "analog_output.py",
 )
 # Fast pace: a read moves the world on at once; waiting for a finite task finishes it.
 FAST_PROGRAMS = ("events.py", "ai_hardware_timed.py", "counters.py")
@@ -224,3 +225,20 @@ def test_digital_lines_and_ports_read_back_what_was_written(realtime):
     assert out["port_back"] == 0xA5  # bit n is port0/line n
     assert out["pfi0_low_high"] == [False, True]  # PFI0 (port1/line0) is wired to port0/line0
     assert out["port3_error"] == -200170  # a USB-6361 has ports 0..2
+
+
+def test_analog_output_on_demand_and_waveforms_through_the_ao0_ai3_wire(realtime):
+    out = output_of(realtime[0], "analog_output")
+    assert out["on_demand_back"] == pytest.approx(2.5, abs=1e-3)  # one ±10 V code is 0.3 mV
+    regen = out["regen"]
+    assert regen["written"] == 100 and regen["regen_mode"] == "ALLOW_REGENERATION"
+    # 100 samples per period at 10 kS/s, regenerated: a 100 Hz, 3 V sine comes back
+    assert regen["max"] == pytest.approx(3.0, abs=0.01)
+    assert regen["min"] == pytest.approx(-3.0, abs=0.01)
+    assert regen["spectrum_peak_hz"] == pytest.approx(100.0)
+    finite = out["finite"]
+    assert finite["done"] and finite["regen_mode"] == "DONT_ALLOW_REGENERATION"
+    assert 0.09 < finite["wait_s"] < 1.0  # 500 samples at 5 kS/s
+    assert finite["held_v"] == pytest.approx(4.0, abs=1e-3)  # the last sample is held
+    assert out["early_done"] is False
+    assert out["underflow_error"] == -200290  # GEN_STOPPED_TO_PREVENT_REGEN_OF_OLD_SAMPLES

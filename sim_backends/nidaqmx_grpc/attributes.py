@@ -16,6 +16,7 @@ from nidaqmx.constants import (
     ChannelType,
     FrequencyUnits,
     OverwriteMode,
+    RegenerationMode,
     ResolutionType,
     SampleTimingType,
     UsageTypeAI,
@@ -149,6 +150,20 @@ _PULSE_TERM = _ci_terminal(
 def _co_spec(t: Target):
     channel = _co_only(t)
     return t.daq.pulse_spec(_task(t), channel)
+
+
+def _regen_mode(t: Target) -> int:
+    allowed = _task(t).ao_regenerate
+    return (
+        RegenerationMode.ALLOW_REGENERATION if allowed else RegenerationMode.DONT_ALLOW_REGENERATION
+    ).value
+
+
+def _set_regen_mode(t: Target, value: int) -> None:
+    task = _task(t)
+    if task.running:
+        raise DaqmxStatus(DAQmxErrors.CAN_NOT_PERFORM_OP_WHILE_TASK_RUNNING)
+    task.ao_regenerate = RegenerationMode(value) == RegenerationMode.ALLOW_REGENERATION
 
 
 def _most_lines(t: Target) -> int:
@@ -331,6 +346,7 @@ GETTERS: dict[tuple[str, str], dict[int, Getter]] = {
         0x192A: _acquired,
         0x1221: lambda t: 0 if _task(t).acquisition is None else _task(t).acquisition.read_position,
     },
+    ("Write", "Int32"): {0x1453: lambda t: _regen_mode(t)},
     ("Write", "UInt32"): {
         0x217E: lambda t: len(_task(t).channels),
         0x217F: lambda t: _most_lines(t),
@@ -364,6 +380,7 @@ GETTERS: dict[tuple[str, str], dict[int, Getter]] = {
 }
 
 SETTERS: dict[tuple[str, str], dict[int, Setter]] = {
+    ("Write", "Int32"): {0x1453: lambda t, v: _set_regen_mode(t, v)},
     ("Buffer", "UInt32"): {0x186C: _set_buffer},
     ("Chan", "Double"): {0x1176: _set_duty, 0x1178: _set_frequency},
     ("Chan", "String"): {

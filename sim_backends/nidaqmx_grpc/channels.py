@@ -61,16 +61,20 @@ def ai_voltage_channels(
         if terminal == TerminalConfiguration.DIFF and index >= spec.AI_PHYSICAL_CHANNELS // 2:
             # aiN and ai(N+8) form one differential pair, named by aiN
             raise invalid(f"{name} is the negative input of a DIFF pair.")
-        if name not in wiring.analog_inputs:
+        if name not in wiring.analog_inputs and name not in wiring.ao_loopbacks:
             raise not_modelled(
                 f"{name} (not wired in the simulated world; wired: {wiring.describe()})"
             )
     return [
-        AiChannel(
-            virtual, name, min_v, max_v, terminal.value, half_range, wiring.analog_inputs[name]
-        )
+        AiChannel(virtual, name, min_v, max_v, terminal.value, half_range, _signal(wiring, name))
         for virtual, name in zip(virtual_names(names, name_to_assign), names, strict=True)
     ]
+
+
+def _signal(wiring: Wiring, ai_channel: str) -> str:
+    if ai_channel in wiring.ao_loopbacks:
+        return "ao:" + wiring.ao_loopbacks[ai_channel]  # simulated_daq.AO_SIGNAL
+    return wiring.analog_inputs[ai_channel]
 
 
 def ao_voltage_channels(
@@ -153,6 +157,16 @@ def coerced_rate(rate_hz: float) -> float:
             f"n = 1..{MAX_DIVISOR}."
         )
     return TIMEBASE_HZ / divisor_for(rate_hz)
+
+
+def check_ao_rate(rate_hz: float) -> None:
+    """AO update rate: 2.857 MS/s (100 MHz / 35) on the USB-6361."""
+    limit = TIMEBASE_HZ / 35
+    if rate_hz > limit * (1 + 1e-12):
+        raise DaqmxStatus(
+            DAQmxErrors.SAMP_RATE_TOO_HIGH,
+            f"{rate_hz:g} S/s; the USB-6361's AO updates at most {limit:g} S/s.",
+        )
 
 
 def check_ai_rate(rate_hz: float, n_channels: int) -> None:

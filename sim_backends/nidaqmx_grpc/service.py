@@ -83,8 +83,9 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
         return pb.StartTaskResponse()
 
     def StopTask(self, request, context):
-        self.daq.stop(_task_name(request))
-        return pb.StopTaskResponse()
+        # a warning travels in-band, as the real server returns DAQmx's status; nidaqmx
+        # 1.7's gRPC interpreter does not look at it (docs/nidaqmx-sim.md)
+        return pb.StopTaskResponse(status=self.daq.stop(_task_name(request)))
 
     def TaskControl(self, request, context):
         action = TaskMode(_enum(request, "action"))
@@ -397,11 +398,13 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
         return pb.WriteCtrFreqResponse(num_samps_per_chan_written=1)
 
     def WriteAnalogF64(self, request, context):
-        if request.num_samps_per_chan != 1:
-            raise not_modelled("buffered analog output (more than one sample per write)")
-        written = self.daq.write_analog_output(
-            _task_name(request), list(request.write_array), request.auto_start
-        )
+        name = _task_name(request)
+        data = np.asarray(request.write_array, dtype=float)
+        channels = len(self.daq.task(name).channels) or 1
+        n = int(request.num_samps_per_chan)
+        if _enum(request, "data_layout") == FillMode.GROUP_BY_SCAN_NUMBER.value:
+            data = data.reshape(n, channels).T
+        written = self.daq.write_analog_output(name, data.reshape(channels, n), request.auto_start)
         return pb.WriteAnalogF64Response(samps_per_chan_written=written)
 
     def WriteAnalogScalarF64(self, request, context):

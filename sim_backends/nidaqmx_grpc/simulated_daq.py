@@ -27,7 +27,7 @@ from nidaqmx.constants import (
     WatchdogCOExpirState,
     WDTTaskAction,
 )
-from nidaqmx.error_codes import DAQmxErrors
+from nidaqmx.error_codes import DAQmxErrors, DAQmxWarnings
 
 from sim_backends.nidaqmx_grpc import (
     channels,  # module: never shadow it with a local
@@ -41,6 +41,7 @@ from sim_backends.nidaqmx_grpc.acquisition import (
 )
 from sim_backends.nidaqmx_grpc.device import SimulatedUsb6361
 from sim_backends.nidaqmx_grpc.errors import DaqmxStatus, not_modelled
+from sim_backends.nidaqmx_grpc.generation import AoGeneration
 from sim_backends.nidaqmx_grpc.on_demand import MAX_CATCH_UP_S, OnDemandAi
 from sim_backends.nidaqmx_grpc.pulse_trains import PulseSpec, PulseTrains, ticks_for
 from sim_backends.nidaqmx_grpc.sample_clock import SampleClock
@@ -53,6 +54,7 @@ from sim_backends.nidaqmx_grpc.wiring import DEFAULT_WIRING, Wiring
 from sim_backends.world import SimWorld
 
 PACES = ("fast", "realtime")
+AO_SIGNAL = "ao:"  # an AI channel's "signal" when it is jumpered to an AO channel
 _POLL_S = 0.02  # longest single sleep of a waiting realtime read: stays responsive to stop
 
 
@@ -212,7 +214,7 @@ class SimulatedDaq:
         with self.lock:
             task = self.task(task_name)
             mode = channels.enum_value(AcquisitionType, sample_mode, "sample mode")
-            if task.kind != "ai":
+            if task.kind not in ("ai", "ao"):
                 raise not_modelled(f"a sample clock on a {task.kind or 'empty'} task")
             if source:
                 raise not_modelled(f"an external sample clock source ({source!r})")
@@ -223,7 +225,11 @@ class SimulatedDaq:
             self._check_ai_rate(task)
 
     def _check_ai_rate(self, task: SimTask) -> None:
-        if task.timing is not None and task.timing.rate_hz is not None and task.channels:
+        if task.timing is None or task.timing.rate_hz is None or not task.channels:
+            return
+        if task.kind == "ao":
+            channels.check_ao_rate(task.timing.rate_hz)
+        else:
             channels.check_ai_rate(task.timing.rate_hz, len(task.channels))
 
     def cfg_implicit_timing(self, task_name: str, sample_mode: int, samps_per_chan: int) -> None:
@@ -300,7 +306,9 @@ class SimulatedDaq:
         if task.kind == "ci" and task.timing is not None:
             raise not_modelled("buffered (sample-clocked or implicit) counter input")
         if task.kind == "ao" and task.timing is not None:
-            raise not_modelled("buffered (sample-clocked) analog output")
+            self._check_ai_rate(task)
+            if task.ao_buffer is None:
+                raise DaqmxStatus(DAQmxErrors.OUTPUT_BUFFER_EMPTY)
 
     def _start(self, task: SimTask) -> None:
         self._check_startable(task)
@@ -315,6 +323,8 @@ class SimulatedDaq:
             self._reserved[resource] = task.name
         if task.kind == "ai":
             task.acquisition = self._new_acquisition(task)
+        if task.kind == "ao" and task.timing is not None:
+            task.generation = self._new_generation(task)
         if task.kind == "watchdog":
             task.watchdog_expired = False
             self._reset_watchdog(task)
@@ -322,6 +332,20 @@ class SimulatedDaq:
         task.running = True
         task.started_s = self.device_time_s()
         self._update_line()
+
+    def _new_generation(self, task: SimTask) -> AoGeneration:
+        timing = task.timing
+        assert timing is not None and timing.rate_hz is not None and task.ao_buffer is not None
+        finite = timing.samps_per_chan if timing.sample_mode == AcquisitionType.FINITE else None
+        return AoGeneration(
+            task.ao_buffer,
+            timing.rate_hz,
+            self.world.sample_rate_hz,
+            regenerate=task.ao_regenerate,
+            finite_samples=finite,
+            start_world_index=self.world.sample_index,
+            started_s=self.device_time_s(),
+        )
 
     def _new_acquisition(self, task: SimTask) -> AiAcquisition | OnDemandAi:
         timing = task.timing
@@ -351,16 +375,25 @@ class SimulatedDaq:
             realtime=self.pace == "realtime",
         )
 
-    def stop(self, task_name: str) -> None:
+    def stop(self, task_name: str) -> int:
+        """StopTask; the status it returns: 200010 (STOPPED_BEFORE_DONE) for a finite
+        generation stopped before its last sample, as DAQmx warns, else 0."""
         with self.lock:
             task = self.task(task_name)
+            status = 0
+            if task.running and task.generation is not None:
+                if task.generation.finite_samples is not None:
+                    if not task.generation.done(self.device_time_s()):
+                        status = DAQmxWarnings.STOPPED_BEFORE_DONE.value
             if task.running:
                 self._stop(task)
+            return status
 
     def _stop(self, task: SimTask) -> None:
         self._sync_running_ai()
         task.running = False
         task.acquisition = None
+        task.generation = None
         task.watchdog_deadline_sample = None
         for resource in self._resources(task):
             if self._reserved.get(resource) == task.name:
@@ -372,6 +405,8 @@ class SimulatedDaq:
         done event reports once per run."""
         if task.kind == "co" and task.running:
             return (task.name, task.started_s) if self._co_finished(task, waited=True) else None
+        if task.kind == "ao" and task.running and task.generation is not None:
+            return task.generation if self._ao_finished(task, waited=True) else None
         acquisition = task.acquisition
         if task.kind == "ai" and isinstance(acquisition, AiAcquisition):
             if acquisition.finite_samples is not None:
@@ -385,6 +420,8 @@ class SimulatedDaq:
             task = self.task(task_name)
             if task.kind == "co" and task.running:
                 return self._co_finished(task, waited=True)
+            if task.kind == "ao" and task.running and task.generation is not None:
+                return self._ao_finished(task, waited=True)
             if task.kind == "ai" and task.acquisition is not None:
                 if isinstance(task.acquisition, AiAcquisition):
                     task.acquisition.complete_finite()
@@ -418,6 +455,15 @@ class SimulatedDaq:
             self._advance_world_to(max(ends))
         now = self.device_time_s()
         return all(self.trains.finished(c.counter, now) for c in task.channels)
+
+    def _ao_finished(self, task: SimTask, *, waited: bool = False) -> bool:
+        generation = task.generation
+        assert generation is not None
+        if waited and self.pace == "fast":
+            self._advance_world_to(
+                self.world.time_s + generation.seconds_left(self.device_time_s())
+            )
+        return generation.done(self.device_time_s())
 
     def _advance_world_to(self, time_s: float) -> None:
         """Fast pace: move the world on (no signal recorded) up to a moment, at most
@@ -497,7 +543,11 @@ class SimulatedDaq:
             acquisition.sync()
 
     def _advance_world(self, out: np.ndarray, signals: Sequence[str]) -> None:
-        """World.advance, split where a watchdog expires inside the block."""
+        """World.advance, split where a watchdog expires inside the block; rows wired to an
+        AO channel (wiring.ao_loopbacks) are what that channel outputs."""
+        if any(s.startswith(AO_SIGNAL) for s in signals):
+            self._advance_with_ao(out, signals)
+            return
         n = out.shape[1]
         deadline = self._watchdog_deadline()
         start = self.world.sample_index
@@ -512,6 +562,26 @@ class SimulatedDaq:
         for piece in world_pieces(n - done):
             self.world.advance(out[:, done : done + piece], signals)
             done += piece
+
+    def _advance_with_ao(self, out: np.ndarray, signals: Sequence[str]) -> None:
+        first = self.world.sample_index
+        world_rows = [i for i, s in enumerate(signals) if not s.startswith(AO_SIGNAL)]
+        world_out = np.empty((len(world_rows), out.shape[1]))
+        self._advance_world(world_out, [signals[i] for i in world_rows])
+        out[world_rows] = world_out
+        for row, signal in enumerate(signals):
+            if signal.startswith(AO_SIGNAL):
+                out[row] = self.ao_output(signal[len(AO_SIGNAL) :], first, out.shape[1])
+
+    def ao_output(self, physical: str, first_world_index: int, n: int) -> np.ndarray:
+        """What an AO channel drives at world samples first .. first + n - 1."""
+        for task in self.tasks.values():
+            generation = task.generation
+            if task.kind == "ao" and task.running and generation is not None:
+                for row, channel in enumerate(task.channels):
+                    if channel.physical_channel == physical:
+                        return generation.values_at(first_world_index, n)[row]
+        return np.full(n, self.ao_voltages.get(physical, 0.0))
 
     def _compressor_line_duty(self) -> float:
         """The duty the pump driver sees: what ctr0's output is doing now."""
@@ -664,28 +734,64 @@ class SimulatedDaq:
                 if any(c.counter in other.watchdog_states for c in task.channels):
                     raise DaqmxStatus(DAQmxErrors.WRITE_FAILED_BECAUSE_WATCHDOG_EXPIRED)
 
-    def write_analog_output(self, task_name: str, values: list[float], auto_start: bool) -> int:
+    def write_analog_output(self, task_name: str, values, auto_start: bool) -> int:
+        """`values`: (n_channels, n) volts, or one value per channel. On demand (no sample
+        clock) one sample each; with a sample clock they fill or extend the buffer."""
+        data = np.asarray(values, dtype=float)
         with self.lock:
             task = self.task(task_name)
             if task.kind != "ao":
                 raise DaqmxStatus(DAQmxErrors.INVALID_TASK, f"{task_name!r} has no AO channels.")
-            if len(values) != len(task.channels):
-                raise not_modelled("writing more than one sample per AO channel (buffered AO)")
-            for channel, value in zip(task.channels, values, strict=True):
-                if not (channel.min_v <= value <= channel.max_v):
+            data = data.reshape(len(task.channels), -1)
+            for channel, row in zip(task.channels, data, strict=True):
+                outside = row[(row < channel.min_v) | (row > channel.max_v)]
+                if outside.size:
                     raise DaqmxStatus(
                         DAQmxErrors.INVALID_AO_DATA_WRITE,
-                        f"{value} V on {channel.physical_channel}, range "
+                        f"{outside[0]} V on {channel.physical_channel}, range "
                         f"{channel.min_v}..{channel.max_v} V.",
                         samps_per_chan_written=0,
                     )
+            if task.timing is not None:
+                return self._write_ao_buffer(task, data, auto_start)
+            if data.shape[1] != 1:
+                raise DaqmxStatus(
+                    DAQmxErrors.INVALID_ATTRIBUTE_VALUE,
+                    "An on-demand AO task writes one sample per channel; configure a sample "
+                    "clock for more.",
+                    samps_per_chan_written=0,
+                )
             if not task.running and not auto_start:
-                raise not_modelled("AO values written before start without auto_start")
+                raise DaqmxStatus(
+                    DAQmxErrors.CANNOT_WRITE_WHEN_AUTO_START_FALSE_AND_TASK_NOT_RUNNING,
+                    samps_per_chan_written=0,
+                )
             if not task.running:
                 self._start(task)
-            for channel, value in zip(task.channels, values, strict=True):
+            for channel, value in zip(task.channels, data[:, 0], strict=True):
                 self.ao_voltages[channel.physical_channel] = float(value)
             return 1
+
+    def _write_ao_buffer(self, task: SimTask, data: np.ndarray, auto_start: bool) -> int:
+        generation = task.generation
+        if generation is None:  # before start: the buffer is what was written
+            task.ao_buffer = (
+                data.copy() if task.ao_buffer is None else np.hstack([task.ao_buffer, data])
+            )
+            if auto_start:
+                self._start(task)
+            return data.shape[1]
+        now = self.device_time_s()
+        generation.check_underflow(now)
+        if generation.error is not None:
+            error = generation.error
+            self._stop(task)
+            raise error
+        if generation.regenerate:
+            generation.buffer = data.copy()  # a regenerating buffer is rewritten in place
+        else:
+            generation.append(data)
+        return data.shape[1]
 
     # -- digital I/O --------------------------------------------------------------------
     def write_digital(self, task_name: str, levels: list[list[bool]], auto_start: bool) -> int:

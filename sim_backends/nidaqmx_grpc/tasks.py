@@ -9,9 +9,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
 from nidaqmx.constants import AcquisitionType, CountDirection, Edge, Level, UsageTypeCO
 
 from sim_backends.nidaqmx_grpc.acquisition import AiAcquisition
+from sim_backends.nidaqmx_grpc.generation import AoGeneration
 
 
 @dataclass
@@ -75,6 +77,9 @@ class SimTask:
     acquisition: AiAcquisition | None = None
     events: dict[str, int] = field(default_factory=dict)  # registered event -> its N (events.py)
     started_s: float = 0.0  # device clock at start (counter inputs count from here)
+    ao_buffer: np.ndarray | None = None  # samples written to a sample-clocked AO task
+    ao_regenerate: bool = True  # out_stream.regen_mode: DAQmx allows regeneration by default
+    generation: AoGeneration | None = None
     # watchdog tasks only
     watchdog_timeout_s: float = -1.0
     watchdog_states: dict[str, Level] = field(default_factory=dict)

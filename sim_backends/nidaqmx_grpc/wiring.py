@@ -36,6 +36,8 @@ class Wiring:
     """Physical AI channel -> world signal (names from sim_backends.world.SIGNALS)."""
     compressor_counter: str = "Dev1/ctr0"
     """The counter whose output drives the pump (world.set_compressor_duty)."""
+    ao_loopbacks: dict[str, str] = field(default_factory=lambda: {"Dev1/ai3": "Dev1/ao0"})
+    """AI channel -> the AO channel wired to it (a script can check its own waveform)."""
     jumpers: dict[str, str] = field(default_factory=_default_jumpers)
     """Wires between terminals: input terminal -> the terminal that drives it."""
 
@@ -46,7 +48,8 @@ class Wiring:
 
     def describe(self) -> str:
         inputs = ", ".join(f"{ch} = {sig}" for ch, sig in self.analog_inputs.items())
-        jumpers = ", ".join(f"{a} <- {b}" for a, b in self.jumpers.items())
+        loops = [f"{a} <- {b}" for a, b in self.ao_loopbacks.items()]
+        jumpers = ", ".join(loops + [f"{a} <- {b}" for a, b in self.jumpers.items()])
         return f"{inputs}; {self.compressor_counter} = compressor PWM; jumpers {jumpers}"
 
 
