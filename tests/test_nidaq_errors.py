@@ -14,7 +14,7 @@ import grpc
 import nidaqmx
 import numpy as np
 import pytest
-from nidaqmx.constants import AcquisitionType
+from nidaqmx.constants import AcquisitionType, Signal
 from nidaqmx.stream_readers import AnalogMultiChannelReader
 from nidaqmx.stream_writers import CounterWriter
 
@@ -225,7 +225,7 @@ def test_unwired_input_is_refused_not_invented(grpc_options, sim_server, allows_
 def test_unimplemented_rpc_is_logged(grpc_options, sim_server, allows_unmodelled_calls):
     with _ai_task(grpc_options, "Dev1/ai0") as task:
         with pytest.raises(nidaqmx.errors.RpcError) as caught:
-            task.triggers.start_trigger.cfg_dig_edge_start_trig("/Dev1/PFI0")
+            task.export_signals.export_signal(Signal.START_TRIGGER, "/Dev1/PFI5")
         assert caught.value.rpc_code == grpc.StatusCode.UNIMPLEMENTED
     problems = sim_server.call_log.problems()
-    assert [(r.rpc, r.outcome) for r in problems] == [("CfgDigEdgeStartTrig", "UNIMPLEMENTED")]
+    assert [(r.rpc, r.outcome) for r in problems] == [("ExportSignal", "UNIMPLEMENTED")]

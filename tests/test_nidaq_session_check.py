@@ -13,14 +13,15 @@ REPO = Path(__file__).resolve().parent.parent
 CARELESS_TEST = """
 # ruff: noqa
 import grpc, nidaqmx, pytest
+from nidaqmx.constants import Signal
 from tests.nidaq.fixtures import grpc_options, no_unmodelled_calls, sim_server, world
 
 
-def test_uses_a_trigger_the_simulation_lacks(grpc_options):
+def test_exports_a_signal_the_simulation_lacks(grpc_options):
     with nidaqmx.Task(grpc_options=grpc_options) as task:
         task.ai_channels.add_ai_voltage_chan("Dev1/ai0")
         with pytest.raises(nidaqmx.errors.RpcError):
-            task.triggers.start_trigger.cfg_dig_edge_start_trig("/Dev1/PFI0")
+            task.export_signals.export_signal(Signal.START_TRIGGER, "/Dev1/PFI5")
 """
 
 
@@ -36,4 +37,4 @@ def test_an_unimplemented_call_fails_the_test_that_made_it(tmp_path):
         env=dict(os.environ, PYTHONPATH=str(REPO)),
     )
     assert done.returncode == 1, done.stdout
-    assert "CfgDigEdgeStartTrig -> UNIMPLEMENTED" in done.stdout, done.stdout
+    assert "ExportSignal -> UNIMPLEMENTED" in done.stdout, done.stdout

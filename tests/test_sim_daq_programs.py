@@ -37,6 +37,7 @@ REALTIME_PROGRAMS = (
     "counters.py",
     "digital_io.py",
     "analog_output.py",
+    "triggers.py",
 )
 # Fast pace: a read moves the world on at once; waiting for a finite task finishes it.
 FAST_PROGRAMS = ("events.py", "ai_hardware_timed.py", "counters.py")
@@ -242,3 +243,19 @@ def test_analog_output_on_demand_and_waveforms_through_the_ao0_ai3_wire(realtime
     assert finite["held_v"] == pytest.approx(4.0, abs=1e-3)  # the last sample is held
     assert out["early_done"] is False
     assert out["underflow_error"] == -200290  # GEN_STOPPED_TO_PREVENT_REGEN_OF_OLD_SAMPLES
+
+
+def test_start_and_reference_triggers(realtime):
+    out = output_of(realtime[0], "triggers")
+    assert out["armed_avail"] == 0  # armed: its clock waits for the edge
+    assert 0.0 <= out["t0_after_edge_s"] < 0.05  # the first sample is at the edge
+    assert out["start_samples"] == 500
+    reference = out["reference"]
+    assert reference["samples"] == 1000
+    # the 400 pre-trigger samples hold the 1 V from before the edge, the rest the 4 V
+    assert reference["pre_mean_v"] == pytest.approx(1.0, abs=1e-3)
+    assert reference["post_mean_v"] == pytest.approx(4.0, abs=1e-3)
+    assert 390 <= reference["first_4v_sample"] <= 400
+    # AO on AI's start trigger: ai3 sees ao0's ramp sample for sample
+    assert out["shared_start_max_error_v"] < 1e-3
+    assert out["no_edge_error"] == -200284  # no edge within the read's timeout

@@ -87,6 +87,7 @@ class AiAcquisition:
         self.acquired = 0  # per channel, since start
         self.read_position = 0  # per channel, since start
         self.error: DaqmxStatus | None = None
+        self.overwrite = False  # waiting for a reference trigger: keep only the newest
         self._started_at = time.monotonic()
         self._ring = np.empty((self.n_channels, buffer_samples)) if realtime else None
         self._pending: np.ndarray | None = None  # fast: a finished finite run's unread samples
@@ -110,6 +111,8 @@ class AiAcquisition:
         """Realtime: bring the buffer up to now; return samples available to read."""
         if self.realtime and self.error is None:
             due = self._due()
+            if self.overwrite:
+                self.read_position = max(self.read_position, due - self.capacity)
             if due - self.read_position > self.capacity:
                 self.error = DaqmxStatus(
                     DAQmxErrors.SAMPLES_NO_LONGER_AVAILABLE,
@@ -246,6 +249,24 @@ class AiAcquisition:
         self._pending = rest if rest.shape[1] else None
         self.read_position += n
         return np.ascontiguousarray(out)
+
+    def reference_triggered(self, pretrigger: int, total: int) -> bool:
+        """A reference trigger now: the record is the `pretrigger` samples before it and
+        `total - pretrigger` after. False if fewer than `pretrigger` are in yet (ignored).
+        Fast pace acquires the pre-trigger samples now: only reads move its clock."""
+        if self.realtime:
+            self.sync()
+            if self.acquired - self.read_position < pretrigger:
+                return False
+        else:
+            block = np.empty((self.n_channels, pretrigger))
+            if not self._acquire_into(block):
+                return True  # the error is reported by the read
+            self._pending = block
+        self.overwrite = False
+        self.read_position = self.acquired - pretrigger
+        self.finite_samples = self.read_position + total
+        return True
 
     def samples_wanted(self, requested: int) -> int:
         """Resolve READ_ALL_AVAILABLE (-1) to a count: what is in the buffer now."""

@@ -281,6 +281,36 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
         self.daq.set_input_buffer(_task_name(request), int(request.num_samps_per_chan))
         return pb.CfgInputBufferResponse()
 
+    # -- triggers -----------------------------------------------------------------------
+    def CfgDigEdgeStartTrig(self, request, context):
+        self.daq.cfg_start_trigger(
+            _task_name(request), request.trigger_source, _enum(request, "trigger_edge")
+        )
+        return pb.CfgDigEdgeStartTrigResponse()
+
+    def CfgDigEdgeRefTrig(self, request, context):
+        self.daq.cfg_reference_trigger(
+            _task_name(request),
+            request.trigger_source,
+            _enum(request, "trigger_edge"),
+            int(request.pretrigger_samples),
+        )
+        return pb.CfgDigEdgeRefTrigResponse()
+
+    def DisableStartTrig(self, request, context):
+        self.daq.disable_trigger(_task_name(request), "start")
+        return pb.DisableStartTrigResponse()
+
+    def DisableRefTrig(self, request, context):
+        self.daq.disable_trigger(_task_name(request), "reference")
+        return pb.DisableRefTrigResponse()
+
+    def CfgAnlgEdgeStartTrig(self, request, context):
+        raise not_modelled("analog edge triggers (digital edges on PFI lines are modelled)")
+
+    def CfgAnlgEdgeRefTrig(self, request, context):
+        raise not_modelled("analog edge triggers (digital edges on PFI lines are modelled)")
+
     # -- reading and writing ------------------------------------------------------------
     def ReadAnalogF64(self, request, context):
         data, n = self.daq.read_analog(

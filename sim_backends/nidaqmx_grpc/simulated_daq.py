@@ -33,6 +33,7 @@ from sim_backends.nidaqmx_grpc import (
     channels,  # module: never shadow it with a local
     counter_channels,
     digital,
+    triggers,
 )
 from sim_backends.nidaqmx_grpc.acquisition import (
     AiAcquisition,
@@ -321,10 +322,10 @@ class SimulatedDaq:
                 )
         for resource in self._resources(task):
             self._reserved[resource] = task.name
-        if task.kind == "ai":
-            task.acquisition = self._new_acquisition(task)
-        if task.kind == "ao" and task.timing is not None:
-            task.generation = self._new_generation(task)
+        if task.start_trigger is not None and task.kind in ("ai", "ao"):
+            task.armed = True  # its clock starts at the trigger's edge
+        else:
+            self._start_clock(task)
         if task.kind == "watchdog":
             task.watchdog_expired = False
             self._reset_watchdog(task)
@@ -332,6 +333,82 @@ class SimulatedDaq:
         task.running = True
         task.started_s = self.device_time_s()
         self._update_line()
+
+    def _start_clock(self, task: SimTask) -> None:
+        """The task's sample clock starts now: at StartTask, or at its start trigger."""
+        task.armed = False
+        if task.kind == "ai":
+            task.acquisition = self._new_acquisition(task)
+            if task.reference_trigger is not None and isinstance(task.acquisition, AiAcquisition):
+                task.acquisition.overwrite = True
+                task.awaiting_reference = True
+            # whatever waits for the AI start trigger starts with it, on the same edge
+            for other in self.tasks.values():
+                if other.armed and other.start_trigger is not None:
+                    if other.start_trigger.source == triggers.ai_start_trigger(self.device):
+                        self._start_clock(other)
+        if task.kind == "ao" and task.timing is not None:
+            task.generation = self._new_generation(task)
+
+    # -- triggers -----------------------------------------------------------------------
+    def cfg_start_trigger(self, task_name: str, source: str, edge: int) -> None:
+        with self.lock:
+            task = self.task(task_name)
+            task.start_trigger = triggers.digital_trigger(self.device, task.kind, source, edge)
+
+    def cfg_reference_trigger(self, task_name: str, source: str, edge: int, pre: int) -> None:
+        with self.lock:
+            task = self.task(task_name)
+            if task.kind != "ai":
+                raise not_modelled("reference triggers on tasks other than analog input")
+            trigger = triggers.digital_trigger(self.device, task.kind, source, edge, pre)
+            finite = None
+            if task.timing is not None and task.timing.sample_mode == AcquisitionType.FINITE:
+                finite = task.timing.samps_per_chan
+            triggers.check_reference(trigger, finite)
+            task.reference_trigger = trigger
+
+    def disable_trigger(self, task_name: str, which: str) -> None:
+        with self.lock:
+            task = self.task(task_name)
+            setattr(task, f"{which}_trigger", None)
+
+    def _line_changed(self, line: str, was_high: bool, is_high: bool) -> None:
+        """Fire the triggers whose source follows this digital line."""
+        for task in list(self.tasks.values()):
+            if task.armed and task.start_trigger is not None:
+                trigger = task.start_trigger
+                source_line = triggers.line_of_source(self.device, self.wiring, trigger.source)
+                if source_line == line and triggers.fires(trigger, was_high, is_high):
+                    self._start_clock(task)
+            elif task.awaiting_reference and task.reference_trigger is not None:
+                trigger = task.reference_trigger
+                source_line = triggers.line_of_source(self.device, self.wiring, trigger.source)
+                if source_line == line and triggers.fires(trigger, was_high, is_high):
+                    self._reference_edge(task, trigger)
+
+    def _reference_edge(self, task: SimTask, trigger: triggers.DigitalTrigger) -> None:
+        acquisition = task.acquisition
+        assert isinstance(acquisition, AiAcquisition) and task.timing is not None
+        if acquisition.reference_triggered(trigger.pretrigger_samples, task.timing.samps_per_chan):
+            task.awaiting_reference = False
+
+    def _wait_for_trigger(self, task: SimTask, timeout_s: float) -> None:
+        """A read of an armed task waits for its trigger, up to the read's timeout."""
+        deadline = math.inf if timeout_s < 0 else time.monotonic() + timeout_s
+        while True:
+            with self.lock:
+                if not (task.armed or task.awaiting_reference):
+                    return
+                if not task.running:
+                    raise DaqmxStatus(DAQmxErrors.INVALID_TASK, "The task stopped.")
+            if time.monotonic() >= deadline:
+                raise DaqmxStatus(
+                    DAQmxErrors.SAMPLES_NOT_YET_AVAILABLE,
+                    f"The trigger did not come within {timeout_s} s.",
+                    samps_per_chan_read=0,
+                )
+            time.sleep(_POLL_S / 4)
 
     def _new_generation(self, task: SimTask) -> AoGeneration:
         timing = task.timing
@@ -394,6 +471,7 @@ class SimulatedDaq:
         task.running = False
         task.acquisition = None
         task.generation = None
+        task.armed = task.awaiting_reference = False
         task.watchdog_deadline_sample = None
         for resource in self._resources(task):
             if self._reserved.get(resource) == task.name:
@@ -632,8 +710,13 @@ class SimulatedDaq:
             implicit_start = not task.running
             if implicit_start:
                 self._start(task)  # DAQmx starts a task implicitly on read
+            waiting = task.armed or task.awaiting_reference
+        if waiting:
+            self._wait_for_trigger(task, timeout_s)
+        with self.lock:
             acquisition = task.acquisition
-            assert acquisition is not None
+            if acquisition is None:
+                raise DaqmxStatus(DAQmxErrors.INVALID_TASK, "The task stopped during the read.")
             if acquisition.error is not None:
                 raise acquisition.error
             n = acquisition.samples_wanted(requested)
@@ -768,6 +851,7 @@ class SimulatedDaq:
                 )
             if not task.running:
                 self._start(task)
+            self._sync_running_ai()  # the new value lands at the sample it was written at
             for channel, value in zip(task.channels, data[:, 0], strict=True):
                 self.ao_voltages[channel.physical_channel] = float(value)
             return 1
@@ -806,9 +890,13 @@ class SimulatedDaq:
                 if not auto_start:
                     raise not_modelled("digital values written before start without auto_start")
                 self._start(task)
+            self._sync_running_ai()  # an edge lands at the sample it happened at
             for channel, values in zip(task.channels, levels, strict=True):
                 for line, level in zip(channel.lines, values, strict=True):
+                    was_high = self.digital_levels.get(line, False)
                     self.digital_levels[line] = bool(level)
+                    if was_high != bool(level):
+                        self._line_changed(line, was_high, bool(level))
             return 1
 
     def read_digital(self, task_name: str) -> list[list[bool]]:

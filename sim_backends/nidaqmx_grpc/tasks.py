@@ -8,12 +8,16 @@ numbered name0, name1, ... when one call makes several channels.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from nidaqmx.constants import AcquisitionType, CountDirection, Edge, Level, UsageTypeCO
 
 from sim_backends.nidaqmx_grpc.acquisition import AiAcquisition
 from sim_backends.nidaqmx_grpc.generation import AoGeneration
+
+if TYPE_CHECKING:  # triggers.py builds on channels.py, which builds on this module
+    from sim_backends.nidaqmx_grpc.triggers import DigitalTrigger
 
 
 @dataclass
@@ -80,6 +84,10 @@ class SimTask:
     ao_buffer: np.ndarray | None = None  # samples written to a sample-clocked AO task
     ao_regenerate: bool = True  # out_stream.regen_mode: DAQmx allows regeneration by default
     generation: AoGeneration | None = None
+    start_trigger: DigitalTrigger | None = None
+    reference_trigger: DigitalTrigger | None = None
+    armed: bool = False  # started, its clock waiting for the start trigger
+    awaiting_reference: bool = False  # acquiring pre-trigger samples, record not yet ended
     # watchdog tasks only
     watchdog_timeout_s: float = -1.0
     watchdog_states: dict[str, Level] = field(default_factory=dict)
