@@ -40,7 +40,7 @@ REALTIME_PROGRAMS = (
     "triggers.py",
 )
 # Fast pace: a read moves the world on at once; waiting for a finite task finishes it.
-FAST_PROGRAMS = ("events.py", "ai_hardware_timed.py", "counters.py")
+FAST_PROGRAMS = ("events.py", "ai_hardware_timed.py", "counters.py", "refusals.py")
 
 
 def expected_output_v(duty: float, supply_v: float) -> float:
@@ -259,3 +259,18 @@ def test_start_and_reference_triggers(realtime):
     # AO on AI's start trigger: ai3 sees ao0's ramp sample for sample
     assert out["shared_start_max_error_v"] < 1e-3
     assert out["no_edge_error"] == -200284  # no edge within the read's timeout
+
+
+def test_what_stays_refused_gets_the_ni_error_for_it(fast):
+    assert output_of(fast[0], "refusals") == {
+        "ai_current": -200431,  # PHYS_CHAN_MEAS_TYPE: voltage-only inputs
+        "ai_accel": -200431,
+        "ai16": -200170,  # PHYSICAL_CHAN_DOES_NOT_EXIST: 16 inputs, ai0..ai15
+        "dev2": -200220,  # INVALID_DEVICE_ID
+        "ao_current": -200431,
+        "ao2": -200170,
+        "ctr4": -200170,
+        "too_fast": -200332,  # SAMP_RATE_TOO_HIGH: 1 MS/s aggregate
+        "tdms": -201310,  # TDMS_NOT_FOUND: no TDMS component behind this server
+        "ao_start_empty": -200462,  # OUTPUT_BUFFER_EMPTY
+    }

@@ -41,6 +41,15 @@ DESCRIPTIONS: dict[int, str] = {
     DAQmxErrors.INVALID_AO_DATA_WRITE.value: "The value written is outside the channel's range.",
     DAQmxErrors.CANT_RESET_EXPIRED_WATCHDOG.value: "An expired watchdog cannot be reset.",
     DAQmxErrors.WATCHDOG_TIMER_NOT_SUPPORTED.value: "This device has no watchdog timer.",
+    DAQmxErrors.PHYS_CHAN_MEAS_TYPE.value: (
+        "The physical channel does not support this measurement or generation type."
+    ),
+    DAQmxErrors.TDMS_NOT_FOUND.value: "The TDMS component DAQmx logs with is not installed.",
+    DAQmxErrors.OPERATION_TIMED_OUT.value: "The operation timed out.",
+    DAQmxErrors.GEN_STOPPED_TO_PREVENT_REGEN_OF_OLD_SAMPLES.value: (
+        "The generation stopped: without regeneration, new samples were not written in time."
+    ),
+    DAQmxErrors.OUTPUT_BUFFER_EMPTY.value: "Write samples before starting the generation.",
 }
 
 

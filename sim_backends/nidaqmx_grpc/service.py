@@ -29,6 +29,7 @@ from sim_backends.nidaqmx_grpc import (
     digital,
     events,
     raw_codes,
+    refusals,
     waveforms,
 )
 from sim_backends.nidaqmx_grpc.errors import DaqmxStatus, error_string, not_modelled
@@ -260,6 +261,30 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
             output=False,
         )
         return pb.CreateDIChanResponse()
+
+    # refused on purpose, with NI's error for it (refusals.py)
+    def CreateAICurrentChan(self, request, context):
+        raise refusals.measurement_the_device_lacks(
+            self.daq.device, request.physical_channel, "ai", "current"
+        )
+
+    def CreateAIAccelChan(self, request, context):
+        raise refusals.measurement_the_device_lacks(
+            self.daq.device, request.physical_channel, "ai", "IEPE acceleration"
+        )
+
+    def CreateAOCurrentChan(self, request, context):
+        raise refusals.measurement_the_device_lacks(
+            self.daq.device, request.physical_channel, "ao", "current"
+        )
+
+    def ConfigureLogging(self, request, context):
+        self.daq.task(_task_name(request))
+        raise refusals.tdms_logging()
+
+    def StartNewFile(self, request, context):
+        self.daq.task(_task_name(request))
+        raise refusals.tdms_logging()
 
     def CfgSampClkTiming(self, request, context):
         self.daq.cfg_samp_clk_timing(

@@ -1,0 +1,36 @@
+"""What the simulated USB-6361 refuses on purpose, each with the DAQmx error NI gives for it.
+
+- Hardware a USB-6361 does not have: its analog inputs measure voltage only (no current
+  shunts, no IEPE excitation) and its analog outputs drive voltage only, so current and
+  accelerometer channels get -200431 (PHYS_CHAN_MEAS_TYPE: the physical channel does not
+  support the measurement type), after the channel name itself is checked (-200170).
+- TDMS logging: DAQmx logs through its TDMS component, which this server does not have;
+  DAQmx's own error for a missing TDMS component is -201310 (TDMS_NOT_FOUND).
+
+The list, with what else is refused as not modelled, is in docs/nidaqmx-sim.md.
+"""
+
+from __future__ import annotations
+
+from nidaqmx.error_codes import DAQmxErrors
+
+from sim_backends.nidaqmx_grpc.device import SimulatedUsb6361
+from sim_backends.nidaqmx_grpc.errors import DaqmxStatus
+
+
+def measurement_the_device_lacks(
+    device: SimulatedUsb6361, physical_channel: str, kind: str, what: str
+) -> DaqmxStatus:
+    device.resolve(physical_channel, kind)  # a channel it does not have: -200170 first
+    return DaqmxStatus(
+        DAQmxErrors.PHYS_CHAN_MEAS_TYPE,
+        f"The {device.product_type}'s {kind} channels cannot measure or generate {what}.",
+    )
+
+
+def tdms_logging() -> DaqmxStatus:
+    return DaqmxStatus(
+        DAQmxErrors.TDMS_NOT_FOUND,
+        "TDMS logging needs DAQmx's TDMS component, which the simulated USB-6361 does not "
+        "have; read the samples and log them in the program instead.",
+    )
