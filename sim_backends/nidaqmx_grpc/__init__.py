@@ -1,8 +1,9 @@
 """A simulated NI USB-6361 served over the NI gRPC Device Server protocol.
 
-The service is `nidaqmx_grpc.NiDAQmx` from the stubs that ship with nidaqmx[grpc]==1.7.0,
-so the real, unmodified nidaqmx package drives it through `GrpcSessionOptions`: our own
-drivers in CI and `rig --backend nidaqmx-sim`, or any third-party program via `rig sim-daq`.
+The service is `nidaqmx_grpc.NiDAQmx` from the stubs that ship with nidaqmx[grpc] (1.x from
+1.7.0, tested 1.7.0), so the real, unmodified nidaqmx package drives it through
+`GrpcSessionOptions`: our own drivers in CI and `rig --backend nidaqmx-sim`, any program
+that passes options via `rig sim-daq`, and unchanged programs via `rig sim-daq run`.
 Behind it is one SimWorld. How it works and what it refuses: docs/nidaqmx-sim.md.
 """
 
