@@ -35,7 +35,9 @@ class ClientLeases(grpc.GenericRpcHandler):
     def _hold(self, request: bytes, context: grpc.ServicerContext) -> Iterator[bytes]:
         peer = context.peer()
         gone = threading.Event()
-        context.add_callback(gone.set)  # runs when the stream ends: cancelled or server stop
+        # runs when the stream ends (cancelled, or the server stops); False: it already has
+        if not context.add_callback(gone.set):
+            gone.set()
         with self._lock:
             self.holders.add(peer)
         try:
