@@ -12,6 +12,7 @@ could not (UNIMPLEMENTED or not modelled), so a program's gaps are visible
 from __future__ import annotations
 
 import argparse
+import shutil
 import signal
 import sys
 
@@ -149,6 +150,8 @@ def run_program(args) -> int:
         command = command[1:]
     if not command:
         raise UsageError("sim-daq run: no command given (rig sim-daq run -- COMMAND ...)")
+    if shutil.which(command[0]) is None:  # before the device starts: one line, nothing left
+        raise UsageError(f"sim-daq run: command not found: {command[0]}")
     server = _open_server(args)
     # The program's stdout is its own: what the device says goes to stderr.
     print(
