@@ -40,7 +40,13 @@ REALTIME_PROGRAMS = (
     "triggers.py",
 )
 # Fast pace: a read moves the world on at once; waiting for a finite task finishes it.
-FAST_PROGRAMS = ("events.py", "ai_hardware_timed.py", "counters.py", "refusals.py")
+FAST_PROGRAMS = (
+    "events.py",
+    "ai_hardware_timed.py",
+    "counters.py",
+    "refusals.py",
+    "digital_clocked.py",
+)
 
 
 def expected_output_v(duty: float, supply_v: float) -> float:
@@ -274,3 +280,11 @@ def test_what_stays_refused_gets_the_ni_error_for_it(fast):
         "tdms": -201310,  # TDMS_NOT_FOUND: no TDMS component behind this server
         "ao_start_empty": -200462,  # OUTPUT_BUFFER_EMPTY
     }
+
+
+def test_port0_clocked_pattern_is_sampled_back_in_order(fast):
+    out = output_of(fast[0], "digital_clocked")
+    assert out["distinct_values"] == sorted({1, 3, 7, 15, 14, 12, 8, 0})
+    assert out["steps_follow_pattern"]  # each sample is the pattern's next (or the same)
+    assert out["rate_hz"] == 10_000.0
+    assert out["static_port_error"] == -200077  # port1/2 are static lines on a USB-6361

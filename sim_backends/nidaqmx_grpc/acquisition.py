@@ -68,11 +68,13 @@ class AiAcquisition:
         buffer_samples: int,
         finite_samples: int | None,
         realtime: bool,
+        quantise: bool = True,
     ) -> None:
         self._advance = advance
         self._overflow_due = overflow_due
         self._signals = tuple(signals)
         self._adc = Adc(half_ranges_v)
+        self._quantise = quantise  # False: digital lines, already 0 or 1
         self.clock = clock
         self.rate_hz = clock.rate_hz
         self._decimation = clock.decimation
@@ -148,7 +150,8 @@ class AiAcquisition:
             fine = np.empty((self.n_channels, world_samples))
             self._advance(fine, self._signals)
             out[:] = fine[:, :: self._decimation]  # an ADC samples, it does not average
-        self._adc.quantise(out)
+        if self._quantise:
+            self._adc.quantise(out)
         self.acquired += out.shape[1]
         return True
 
@@ -172,7 +175,8 @@ class AiAcquisition:
         out[:] = fine[:, indices - self._world_consumed + 1]
         self._last_world = fine[:, -1].copy()
         self._world_consumed = target
-        self._adc.quantise(out)
+        if self._quantise:
+            self._adc.quantise(out)
         self.acquired += n
         return True
 

@@ -105,3 +105,14 @@ def line_of_terminal(device: SimulatedUsb6361, terminal: str) -> str | None:
         return None
     pfi = int(match[1])
     return f"{device.name}/port{1 + pfi // 8}/line{pfi % 8}"
+
+
+def check_timed_lines(device: SimulatedUsb6361, lines: list[str]) -> None:
+    """Only port0 is correlated (clocked) DIO on an X Series device; port1/2 are static.
+    Refused with -200077: the code we expect, not one measured on a device."""
+    static = [line for line in lines if not line.startswith(f"{device.name}/port0/")]
+    if static:
+        raise DaqmxStatus(
+            DAQmxErrors.INVALID_ATTRIBUTE_VALUE,
+            f"{static[0]} is a static line: only port0 can be sample-clocked.",
+        )

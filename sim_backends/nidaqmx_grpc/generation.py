@@ -1,4 +1,5 @@
-"""One buffered analog-output task of the simulated USB-6361: its sample clock and buffer.
+"""One buffered output task of the simulated USB-6361 (AO volts, or DO levels on port0):
+its sample clock and buffer.
 
 Samples written before start fill the buffer. The generation then plays it at the coerced
 sample clock rate:
@@ -71,6 +72,15 @@ class AoGeneration:
 
     def append(self, data: np.ndarray) -> None:
         self.buffer = np.hstack([self.buffer, data])
+
+    def values_now(self, now_s: float) -> np.ndarray:
+        """(n_channels,) the sample being output at a moment of the device clock."""
+        k = self.generated(now_s)
+        length = self.buffer.shape[1]
+        if self.finite_samples is not None:
+            k = min(k, self.finite_samples - 1)
+        k = k % length if self.regenerate else min(k, length - 1)
+        return self.buffer[:, k]
 
     def values_at(self, first_world_index: int, n: int) -> np.ndarray:
         """(n_channels, n) output voltages at world samples first .. first + n - 1."""

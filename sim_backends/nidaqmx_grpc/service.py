@@ -497,35 +497,51 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
         return pb.UnregisterDoneEventResponse()
 
     # -- digital I/O --------------------------------------------------------------------
+    # Data come grouped by channel (the layout nidaqmx always uses): a channel's samples
+    # one after another, and for ReadDigitalLines each sample as one byte per line.
     def _channel_lines(self, request) -> list[int]:
         return [len(c.lines) for c in self.daq.task(_task_name(request)).channels]
 
-    def _check_one_sample(self, request) -> None:
-        if request.num_samps_per_chan != 1:
-            raise not_modelled("hardware-timed digital output (more than one sample per write)")
+    def _is_clocked(self, request) -> bool:
+        return self.daq.task(_task_name(request)).timing is not None
 
     def WriteDigitalLines(self, request, context):
-        self._check_one_sample(request)
-        flat = [b != 0 for b in bytes(request.write_array)]
+        n = int(request.num_samps_per_chan)
+        counts = self._channel_lines(request)
+        flat = np.frombuffer(bytes(request.write_array), dtype=np.uint8) != 0
+        if self._is_clocked(request):
+            if any(count != 1 for count in counts):
+                raise not_modelled("clocked line writes to channels of several lines (use U32)")
+            written = self.daq.write_digital_samples(
+                _task_name(request), flat.reshape(len(counts), n), request.auto_start
+            )
+            return pb.WriteDigitalLinesResponse(samps_per_chan_written=written)
         levels, start = [], 0
-        for count in self._channel_lines(request):
-            levels.append(flat[start : start + count])
+        for count in counts:
+            levels.append(list(flat[start : start + count]))
             start += count
         written = self.daq.write_digital(_task_name(request), levels, request.auto_start)
         return pb.WriteDigitalLinesResponse(samps_per_chan_written=written)
 
     def _write_integers(self, request, values: list[int]) -> int:
         counts = self._channel_lines(request)
-        levels = [digital.unpack(int(v), n) for v, n in zip(values, counts, strict=True)]
+        n = len(values) // len(counts)
+        if self._is_clocked(request):
+            per_channel = np.asarray(values, dtype=np.int64).reshape(len(counts), n)
+            rows = [
+                [(per_channel[c] >> bit) & 1 for bit in range(count)]
+                for c, count in enumerate(counts)
+            ]
+            levels = np.array([row for channel in rows for row in channel], dtype=float)
+            return self.daq.write_digital_samples(_task_name(request), levels, request.auto_start)
+        levels = [digital.unpack(int(v), c) for v, c in zip(values, counts, strict=True)]
         return self.daq.write_digital(_task_name(request), levels, request.auto_start)
 
     def WriteDigitalU32(self, request, context):
-        self._check_one_sample(request)
         written = self._write_integers(request, list(request.write_array))
         return pb.WriteDigitalU32Response(samps_per_chan_written=written)
 
     def WriteDigitalU8(self, request, context):
-        self._check_one_sample(request)
         written = self._write_integers(request, list(bytes(request.write_array)))
         return pb.WriteDigitalU8Response(samps_per_chan_written=written)
 
@@ -533,20 +549,52 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
         self._write_integers(request, [request.value])
         return pb.WriteDigitalScalarU32Response()
 
+    def _clocked_levels(self, request) -> list[np.ndarray]:
+        """A clocked DI read: per channel, (lines, n) levels of 0/1."""
+        name = _task_name(request)
+        data, _ = self.daq.read_analog(
+            name, int(request.num_samps_per_chan), request.timeout, float("inf")
+        )
+        out, start = [], 0
+        for count in self._channel_lines(request):
+            out.append(data[start : start + count].astype(np.uint8))
+            start += count
+        return out
+
     def ReadDigitalLines(self, request, context):
+        if self._is_clocked(request):
+            channels = self._clocked_levels(request)
+            flat = b"".join(np.ascontiguousarray(c.T).tobytes() for c in channels)
+            return pb.ReadDigitalLinesResponse(
+                read_array=flat,
+                samps_per_chan_read=channels[0].shape[1],
+                num_bytes_per_samp=max(c.shape[0] for c in channels),
+            )
         levels = self.daq.read_digital(_task_name(request))
         flat = bytes(int(level) for channel in levels for level in channel)
         return pb.ReadDigitalLinesResponse(
             read_array=flat, samps_per_chan_read=1, num_bytes_per_samp=max(map(len, levels))
         )
 
+    def _integers(self, request) -> tuple[list[int], int]:
+        if self._is_clocked(request):
+            channels = self._clocked_levels(request)
+            weights = [1 << np.arange(c.shape[0], dtype=np.int64)[:, None] for c in channels]
+            values = [
+                int(v) for c, w in zip(channels, weights, strict=True) for v in (c * w).sum(0)
+            ]
+            return values, channels[0].shape[1]
+        return [digital.pack(c) for c in self.daq.read_digital(_task_name(request))], 1
+
     def ReadDigitalU32(self, request, context):
-        values = [digital.pack(c) for c in self.daq.read_digital(_task_name(request))]
-        return pb.ReadDigitalU32Response(read_array=values, samps_per_chan_read=1)
+        values, n = self._integers(request)
+        return pb.ReadDigitalU32Response(read_array=values, samps_per_chan_read=n)
 
     def ReadDigitalU8(self, request, context):
-        values = bytes(digital.pack(c) & 0xFF for c in self.daq.read_digital(_task_name(request)))
-        return pb.ReadDigitalU8Response(read_array=values, samps_per_chan_read=1)
+        values, n = self._integers(request)
+        return pb.ReadDigitalU8Response(
+            read_array=bytes(v & 0xFF for v in values), samps_per_chan_read=n
+        )
 
     def ReadDigitalScalarU32(self, request, context):
         channels = self.daq.read_digital(_task_name(request))

@@ -56,6 +56,9 @@ from sim_backends.world import SimWorld
 
 PACES = ("fast", "realtime")
 AO_SIGNAL = "ao:"  # an AI channel's "signal" when it is jumpered to an AO channel
+LINE_SIGNAL = "dio:"  # a timed DI channel's "signal": a digital line's level
+DEVICE_SIGNALS = (AO_SIGNAL, LINE_SIGNAL)  # made by the device, not by the world
+DIO_MAX_RATE_HZ = 10e6  # port0's correlated DIO (nidaqmx.md §4)
 _POLL_S = 0.02  # longest single sleep of a waiting realtime read: stays responsive to stop
 
 
@@ -215,8 +218,12 @@ class SimulatedDaq:
         with self.lock:
             task = self.task(task_name)
             mode = channels.enum_value(AcquisitionType, sample_mode, "sample mode")
-            if task.kind not in ("ai", "ao"):
+            if task.kind not in ("ai", "ao", "di", "do"):
                 raise not_modelled(f"a sample clock on a {task.kind or 'empty'} task")
+            if task.kind in ("di", "do"):
+                digital.check_timed_lines(
+                    self.device, [ln for c in task.channels for ln in c.lines]
+                )
             if source:
                 raise not_modelled(f"an external sample clock source ({source!r})")
             if mode == AcquisitionType.HW_TIMED_SINGLE_POINT:
@@ -230,6 +237,12 @@ class SimulatedDaq:
             return
         if task.kind == "ao":
             channels.check_ao_rate(task.timing.rate_hz)
+        elif task.kind in ("di", "do"):
+            if task.timing.rate_hz > DIO_MAX_RATE_HZ:
+                raise DaqmxStatus(
+                    DAQmxErrors.SAMP_RATE_TOO_HIGH,
+                    f"{task.timing.rate_hz:g} S/s; port0 is clocked at most 10 MS/s.",
+                )
         else:
             channels.check_ai_rate(task.timing.rate_hz, len(task.channels))
 
@@ -306,10 +319,12 @@ class SimulatedDaq:
             self._check_ai_rate(task)
         if task.kind == "ci" and task.timing is not None:
             raise not_modelled("buffered (sample-clocked or implicit) counter input")
-        if task.kind == "ao" and task.timing is not None:
+        if task.kind in ("ao", "do") and task.timing is not None:
             self._check_ai_rate(task)
-            if task.ao_buffer is None:
+            if task.output_buffer is None:
                 raise DaqmxStatus(DAQmxErrors.OUTPUT_BUFFER_EMPTY)
+        if task.kind == "di" and task.timing is not None:
+            self._check_ai_rate(task)
 
     def _start(self, task: SimTask) -> None:
         self._check_startable(task)
@@ -347,8 +362,29 @@ class SimulatedDaq:
                 if other.armed and other.start_trigger is not None:
                     if other.start_trigger.source == triggers.ai_start_trigger(self.device):
                         self._start_clock(other)
-        if task.kind == "ao" and task.timing is not None:
+        if task.kind in ("ao", "do") and task.timing is not None:
             task.generation = self._new_generation(task)
+        if task.kind == "di" and task.timing is not None:
+            task.acquisition = self._new_line_acquisition(task)
+
+    def _new_line_acquisition(self, task: SimTask) -> AiAcquisition:
+        """A clocked DI task samples its lines' levels as AI samples volts (not quantised)."""
+        timing = task.timing
+        assert timing is not None and timing.rate_hz is not None
+        finite = timing.samps_per_chan if timing.sample_mode == AcquisitionType.FINITE else None
+        lines = [line for c in task.channels for line in c.lines]
+        buffer = finite or max(timing.samps_per_chan, default_buffer_samples(timing.rate_hz))
+        return AiAcquisition(
+            self._advance_world,
+            self.world.overflow_due,
+            [LINE_SIGNAL + line for line in lines],
+            [10.0] * len(lines),
+            SampleClock.for_rate(timing.rate_hz, self.world.sample_rate_hz),
+            buffer,
+            finite,
+            realtime=self.pace == "realtime",
+            quantise=False,
+        )
 
     # -- triggers -----------------------------------------------------------------------
     def cfg_start_trigger(self, task_name: str, source: str, edge: int) -> None:
@@ -412,10 +448,10 @@ class SimulatedDaq:
 
     def _new_generation(self, task: SimTask) -> AoGeneration:
         timing = task.timing
-        assert timing is not None and timing.rate_hz is not None and task.ao_buffer is not None
+        assert timing is not None and timing.rate_hz is not None and task.output_buffer is not None
         finite = timing.samps_per_chan if timing.sample_mode == AcquisitionType.FINITE else None
         return AoGeneration(
-            task.ao_buffer,
+            task.output_buffer,
             timing.rate_hz,
             self.world.sample_rate_hz,
             regenerate=task.ao_regenerate,
@@ -483,7 +519,7 @@ class SimulatedDaq:
         done event reports once per run."""
         if task.kind == "co" and task.running:
             return (task.name, task.started_s) if self._co_finished(task, waited=True) else None
-        if task.kind == "ao" and task.running and task.generation is not None:
+        if task.kind in ("ao", "do") and task.running and task.generation is not None:
             return task.generation if self._ao_finished(task, waited=True) else None
         acquisition = task.acquisition
         if task.kind == "ai" and isinstance(acquisition, AiAcquisition):
@@ -498,7 +534,7 @@ class SimulatedDaq:
             task = self.task(task_name)
             if task.kind == "co" and task.running:
                 return self._co_finished(task, waited=True)
-            if task.kind == "ao" and task.running and task.generation is not None:
+            if task.kind in ("ao", "do") and task.running and task.generation is not None:
                 return self._ao_finished(task, waited=True)
             if task.kind == "ai" and task.acquisition is not None:
                 if isinstance(task.acquisition, AiAcquisition):
@@ -623,8 +659,8 @@ class SimulatedDaq:
     def _advance_world(self, out: np.ndarray, signals: Sequence[str]) -> None:
         """World.advance, split where a watchdog expires inside the block; rows wired to an
         AO channel (wiring.ao_loopbacks) are what that channel outputs."""
-        if any(s.startswith(AO_SIGNAL) for s in signals):
-            self._advance_with_ao(out, signals)
+        if any(s.startswith(DEVICE_SIGNALS) for s in signals):
+            self._advance_with_device_signals(out, signals)
             return
         n = out.shape[1]
         deadline = self._watchdog_deadline()
@@ -641,15 +677,28 @@ class SimulatedDaq:
             self.world.advance(out[:, done : done + piece], signals)
             done += piece
 
-    def _advance_with_ao(self, out: np.ndarray, signals: Sequence[str]) -> None:
+    def _advance_with_device_signals(self, out: np.ndarray, signals: Sequence[str]) -> None:
         first = self.world.sample_index
-        world_rows = [i for i, s in enumerate(signals) if not s.startswith(AO_SIGNAL)]
+        world_rows = [i for i, s in enumerate(signals) if not s.startswith(DEVICE_SIGNALS)]
         world_out = np.empty((len(world_rows), out.shape[1]))
         self._advance_world(world_out, [signals[i] for i in world_rows])
         out[world_rows] = world_out
         for row, signal in enumerate(signals):
             if signal.startswith(AO_SIGNAL):
                 out[row] = self.ao_output(signal[len(AO_SIGNAL) :], first, out.shape[1])
+            elif signal.startswith(LINE_SIGNAL):
+                out[row] = self.line_levels_at(signal[len(LINE_SIGNAL) :], first, out.shape[1])
+
+    def line_levels_at(self, line: str, first_world_index: int, n: int) -> np.ndarray:
+        """A digital line's level at world samples first .. first + n - 1, as 0.0 / 1.0."""
+        driver = self._line_driver(line)
+        for task in self.tasks.values():
+            generation = task.generation
+            if task.kind == "do" and task.running and generation is not None:
+                lines = [ln for c in task.channels for ln in c.lines]
+                if driver in lines:
+                    return generation.values_at(first_world_index, n)[lines.index(driver)]
+        return np.full(n, float(self.digital_levels.get(driver, False)))
 
     def ao_output(self, physical: str, first_world_index: int, n: int) -> np.ndarray:
         """What an AO channel drives at world samples first .. first + n - 1."""
@@ -705,7 +754,7 @@ class SimulatedDaq:
         """As read_analog, plus the index of the first sample read (waveform timing)."""
         with self.lock:
             task = self.task(task_name)
-            if task.kind != "ai":
+            if task.kind != "ai" and not (task.kind == "di" and task.timing is not None):
                 raise DaqmxStatus(DAQmxErrors.INVALID_TASK, f"{task_name!r} has no AI channels.")
             implicit_start = not task.running
             if implicit_start:
@@ -836,7 +885,7 @@ class SimulatedDaq:
                         samps_per_chan_written=0,
                     )
             if task.timing is not None:
-                return self._write_ao_buffer(task, data, auto_start)
+                return self._write_output_buffer(task, data, auto_start)
             if data.shape[1] != 1:
                 raise DaqmxStatus(
                     DAQmxErrors.INVALID_ATTRIBUTE_VALUE,
@@ -856,11 +905,11 @@ class SimulatedDaq:
                 self.ao_voltages[channel.physical_channel] = float(value)
             return 1
 
-    def _write_ao_buffer(self, task: SimTask, data: np.ndarray, auto_start: bool) -> int:
+    def _write_output_buffer(self, task: SimTask, data: np.ndarray, auto_start: bool) -> int:
         generation = task.generation
         if generation is None:  # before start: the buffer is what was written
-            task.ao_buffer = (
-                data.copy() if task.ao_buffer is None else np.hstack([task.ao_buffer, data])
+            task.output_buffer = (
+                data.copy() if task.output_buffer is None else np.hstack([task.output_buffer, data])
             )
             if auto_start:
                 self._start(task)
@@ -878,6 +927,22 @@ class SimulatedDaq:
         return data.shape[1]
 
     # -- digital I/O --------------------------------------------------------------------
+    def write_digital_samples(self, task_name: str, levels: np.ndarray, auto_start: bool) -> int:
+        """A clocked DO task: levels (every line of every channel, n samples) fill or
+        extend its buffer, as AO samples do."""
+        with self.lock:
+            task = self.task(task_name)
+            if task.kind != "do":
+                raise DaqmxStatus(DAQmxErrors.INVALID_TASK, f"{task_name!r} has no DO channels.")
+            if task.timing is None:
+                raise DaqmxStatus(
+                    DAQmxErrors.INVALID_ATTRIBUTE_VALUE,
+                    "An on-demand DO task writes one sample per channel; configure a "
+                    "sample clock for more.",
+                    samps_per_chan_written=0,
+                )
+            return self._write_output_buffer(task, levels.astype(float), auto_start)
+
     def write_digital(self, task_name: str, levels: list[list[bool]], auto_start: bool) -> int:
         """One sample per channel: levels[i] are channel i's lines, in bit order."""
         with self.lock:
@@ -885,7 +950,8 @@ class SimulatedDaq:
             if task.kind != "do":
                 raise DaqmxStatus(DAQmxErrors.INVALID_TASK, f"{task_name!r} has no DO channels.")
             if task.timing is not None:
-                raise not_modelled("hardware-timed digital output")
+                array = np.array([level for channel in levels for level in channel], dtype=float)
+                return self.write_digital_samples(task_name, array[:, None], auto_start)
             if not task.running:
                 if not auto_start:
                     raise not_modelled("digital values written before start without auto_start")
@@ -905,19 +971,39 @@ class SimulatedDaq:
             task = self.task(task_name)
             if task.kind not in ("di", "do"):
                 raise DaqmxStatus(DAQmxErrors.INVALID_TASK, f"{task_name!r} has no DI channels.")
-            if task.timing is not None:
-                raise not_modelled("hardware-timed digital input")
+            if task.timing is not None and task.kind == "di":
+                raise not_modelled("a one-sample read of a clocked DI task")
             return [[self.line_level(line) for line in c.lines] for c in task.channels]
 
-    def line_level(self, line: str) -> bool:
-        """What a digital line reads: its own DO level, else what the wiring connects to
-        it, else 0 (nothing drives it)."""
-        if line in self.digital_levels:
-            return self.digital_levels[line]
+    def _line_driver(self, line: str) -> str:
+        """The line whose output a line reads: itself, or what the wiring connects to it."""
+        if line in self.digital_levels or self._generating_line(line):
+            return line
         pfi = digital.pfi_of_line(self.device, line)
         source = self.wiring.jumpers.get(pfi) if pfi is not None else None
         driving = digital.line_of_terminal(self.device, source) if source else None
-        return self.digital_levels.get(driving, False) if driving else False
+        return driving or line
+
+    def _generating_line(self, line: str) -> bool:
+        return any(
+            task.kind == "do"
+            and task.running
+            and task.generation is not None
+            and any(line in c.lines for c in task.channels)
+            for task in self.tasks.values()
+        )
+
+    def line_level(self, line: str) -> bool:
+        """What a digital line reads now: the level driving it (a DO line's static level or
+        its clocked output), else 0 (nothing drives it)."""
+        driver = self._line_driver(line)
+        for task in self.tasks.values():
+            generation = task.generation
+            if task.kind == "do" and task.running and generation is not None:
+                lines = [ln for c in task.channels for ln in c.lines]
+                if driver in lines:
+                    return bool(generation.values_now(self.device_time_s())[lines.index(driver)])
+        return self.digital_levels.get(driver, False)
 
     # -- watchdog -----------------------------------------------------------------------
     def configure_watchdog_co(self, task_name: str, channel_names: str, states: list[int]) -> None:

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from nidaqmx.constants import AcquisitionType, CountDirection, Edge, Level, UsageTypeCO
+from nidaqmx.utils import unflatten_channel_string
 
 from sim_backends.nidaqmx_grpc.acquisition import AiAcquisition
 from sim_backends.nidaqmx_grpc.generation import AoGeneration
@@ -81,7 +82,7 @@ class SimTask:
     acquisition: AiAcquisition | None = None
     events: dict[str, int] = field(default_factory=dict)  # registered event -> its N (events.py)
     started_s: float = 0.0  # device clock at start (counter inputs count from here)
-    ao_buffer: np.ndarray | None = None  # samples written to a sample-clocked AO task
+    output_buffer: np.ndarray | None = None  # written to a sample-clocked AO or DO task
     ao_regenerate: bool = True  # out_stream.regen_mode: DAQmx allows regeneration by default
     generation: AoGeneration | None = None
     start_trigger: DigitalTrigger | None = None
@@ -101,6 +102,9 @@ class SimTask:
         """Channels by virtual or physical name; all channels for an empty list."""
         if not names:
             return list(self.channels)
+        for channel in self.channels:  # a multi-line channel named by its line range
+            if len(names) > 1 and unflatten_channel_string(channel.virtual_name) == names:
+                return [channel]
         found = []
         for name in names:
             for channel in self.channels:
