@@ -265,6 +265,8 @@ def test_start_and_reference_triggers(realtime):
     # AO on AI's start trigger: ai3 sees ao0's ramp sample for sample
     assert out["shared_start_max_error_v"] < 1e-3
     assert out["no_edge_error"] == -200284  # no edge within the read's timeout
+    # retriggerable: one record of 100 per edge, nothing without one
+    assert out["retriggered"] == {"records": [100, 100, 100], "total": 300, "without_edge": -200284}
 
 
 def test_what_stays_refused_gets_the_ni_error_for_it(fast):

@@ -91,19 +91,34 @@ class AiAcquisition:
         self.error: DaqmxStatus | None = None
         self.overwrite = False  # waiting for a reference trigger: keep only the newest
         self._started_at = time.monotonic()
+        self._record_base = 0  # samples acquired before the current record (retriggering)
         self._ring = np.empty((self.n_channels, buffer_samples)) if realtime else None
         self._pending: np.ndarray | None = None  # fast: a finished finite run's unread samples
 
     # -- the sample clock ---------------------------------------------------------------
     def _due(self) -> int:
         """Samples per channel the hardware has acquired by now (realtime mode)."""
-        due = int((time.monotonic() - self._started_at) * self.rate_hz)
+        due = self._record_base + int((time.monotonic() - self._started_at) * self.rate_hz)
         if self.finite_samples is not None:
             due = min(due, self.finite_samples)
         return due
 
     def seconds_until(self, samples: int) -> float:
-        return max(0.0, self._started_at + samples / self.rate_hz - time.monotonic())
+        ahead = (samples - self._record_base) / self.rate_hz
+        return max(0.0, self._started_at + ahead - time.monotonic())
+
+    def retrigger(self, record_samples: int) -> bool:
+        """A retriggerable finite acquisition's next start trigger: another record of
+        `record_samples` from now, if the last one is complete (else the edge is ignored)."""
+        assert self.finite_samples is not None
+        self.complete_finite()  # fast pace: a record waited on by nobody is acquired now
+        self.sync()
+        if self.acquired < self.finite_samples:
+            return False
+        self._record_base = self.acquired
+        self._started_at = time.monotonic()
+        self.finite_samples += record_samples
+        return True
 
     @property
     def done(self) -> bool:
@@ -248,10 +263,17 @@ class AiAcquisition:
         self._pending = block if self._pending is None else np.hstack([self._pending, block])
 
     def _take_pending(self, n: int) -> np.ndarray:
+        """Fast pace: the samples waiting first, then newly acquired ones for the rest."""
         assert self._pending is not None
         out, rest = self._pending[:, :n], self._pending[:, n:]
         self._pending = rest if rest.shape[1] else None
-        self.read_position += n
+        self.read_position += out.shape[1]
+        if out.shape[1] < n:
+            more = np.empty((self.n_channels, n - out.shape[1]))
+            if not self._acquire_into(more):
+                raise self.error  # type: ignore[misc]
+            self.read_position += more.shape[1]
+            out = np.hstack([out, more])
         return np.ascontiguousarray(out)
 
     def reference_triggered(self, pretrigger: int, total: int) -> bool:

@@ -375,11 +375,13 @@ GETTERS: dict[tuple[str, str], dict[int, Getter]] = {
     },
     ("Timing", "UInt64"): {0x1310: lambda t: _timing(t).samps_per_chan},
     ("Timing", "UInt32"): {0x18EB: lambda t: divisor_for(_clocked(t).rate_hz)},
+    ("Trig", "Bool"): {0x190F: lambda t: _task(t).retriggerable},
     ("Watchdog", "Bool"): {0x21A8: lambda t: t.daq.watchdog_expired(_task(t).name)},
     ("Watchdog", "Double"): {0x21A9: lambda t: _task(t).watchdog_timeout_s},
 }
 
 SETTERS: dict[tuple[str, str], dict[int, Setter]] = {
+    ("Trig", "Bool"): {0x190F: lambda t, v: t.daq.set_retriggerable(_task(t).name, v)},
     ("Write", "Int32"): {0x1453: lambda t, v: _set_regen_mode(t, v)},
     ("Buffer", "UInt32"): {0x186C: _set_buffer},
     ("Chan", "Double"): {0x1176: _set_duty, 0x1178: _set_frequency},

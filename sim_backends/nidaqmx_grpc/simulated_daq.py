@@ -404,6 +404,15 @@ class SimulatedDaq:
             triggers.check_reference(trigger, finite)
             task.reference_trigger = trigger
 
+    def set_retriggerable(self, task_name: str, value: bool) -> None:
+        with self.lock:
+            task = self.task(task_name)
+            if value and task.kind != "ai":
+                raise not_modelled("retriggering tasks other than finite analog input")
+            if task.running:
+                raise DaqmxStatus(DAQmxErrors.CAN_NOT_PERFORM_OP_WHILE_TASK_RUNNING)
+            task.retriggerable = bool(value)
+
     def disable_trigger(self, task_name: str, which: str) -> None:
         with self.lock:
             task = self.task(task_name)
@@ -417,6 +426,17 @@ class SimulatedDaq:
                 source_line = triggers.line_of_source(self.device, self.wiring, trigger.source)
                 if source_line == line and triggers.fires(trigger, was_high, is_high):
                     self._start_clock(task)
+            elif task.retriggerable and task.running and task.start_trigger is not None:
+                trigger = task.start_trigger
+                source_line = triggers.line_of_source(self.device, self.wiring, trigger.source)
+                acquisition = task.acquisition
+                if (
+                    source_line == line
+                    and triggers.fires(trigger, was_high, is_high)
+                    and isinstance(acquisition, AiAcquisition)
+                    and task.timing is not None
+                ):
+                    acquisition.retrigger(task.timing.samps_per_chan)
             elif task.awaiting_reference and task.reference_trigger is not None:
                 trigger = task.reference_trigger
                 source_line = triggers.line_of_source(self.device, self.wiring, trigger.source)
@@ -797,8 +817,8 @@ class SimulatedDaq:
                     raise acquisition.error
                 if available >= n:
                     return
-                if acquisition.done:
-                    break
+                if acquisition.done and not task.retriggerable:
+                    break  # a finished record waits for nothing (a retriggerable one may)
                 wait = acquisition.wait_seconds(n)
             now = time.monotonic()
             if now >= deadline:

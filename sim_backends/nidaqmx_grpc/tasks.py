@@ -88,6 +88,7 @@ class SimTask:
     start_trigger: DigitalTrigger | None = None
     reference_trigger: DigitalTrigger | None = None
     armed: bool = False  # started, its clock waiting for the start trigger
+    retriggerable: bool = False  # a finite AI record restarts at each start trigger
     awaiting_reference: bool = False  # acquiring pre-trigger samples, record not yet ended
     # watchdog tasks only
     watchdog_timeout_s: float = -1.0

@@ -11,7 +11,11 @@ port0/line0, or being itself a digital line, PFI n = port1/2 line) or the AI sta
   first pre-trigger sample, as DAQmx's default ReadRelativeTo does. An edge that comes
   before the pre-trigger samples are acquired is ignored, as on the device.
 
-What is not modelled is refused: analog triggers, retriggering, pause triggers.
+- Retriggerable finite AI (`start_trigger.retriggerable = True`): each edge after a
+  record is complete starts another record of `samps_per_chan`; edges during a record are
+  ignored, as on the device. Reads run on across records.
+
+What is not modelled is refused: analog triggers, pause triggers, retriggering other tasks.
 """
 
 from __future__ import annotations

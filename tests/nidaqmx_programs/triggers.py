@@ -81,4 +81,26 @@ with nidaqmx.Task() as ai:
         result["no_edge_error"] = None
     except nidaqmx.DaqError as exc:
         result["no_edge_error"] = exc.error_code
+
+# retriggerable: each rising edge on PFI0 starts another record of 100 samples
+records = []
+with nidaqmx.Task() as line, nidaqmx.Task() as ai:
+    line.do_channels.add_do_chan("Dev1/port0/line0")
+    line.write(False)
+    ai.ai_channels.add_ai_voltage_chan("Dev1/ai1", min_val=0.0, max_val=5.5)
+    ai.timing.cfg_samp_clk_timing(RATE, sample_mode=AcquisitionType.FINITE, samps_per_chan=100)
+    ai.triggers.start_trigger.cfg_dig_edge_start_trig("/Dev1/PFI0")
+    ai.triggers.start_trigger.retriggerable = True
+    ai.start()
+    for _ in range(3):
+        line.write(True)
+        records.append(len(ai.read(number_of_samples_per_channel=100, timeout=2.0)))
+        line.write(False)
+    try:
+        ai.read(number_of_samples_per_channel=100, timeout=0.2)
+        after_last = None
+    except nidaqmx.DaqError as exc:
+        after_last = exc.error_code
+    total = ai.in_stream.total_samp_per_chan_acquired
+result["retriggered"] = {"records": records, "total": total, "without_edge": after_last}
 print(json.dumps(result))
