@@ -194,6 +194,8 @@ def test_every_n_samples_and_done_events(pace, request):
         assert block["mean_v"] == pytest.approx(5.0, abs=0.02)  # ai1: the sensor supply
     assert out["done_in_time"] and out["done_status"] == [0]
     assert out["finite_samples"] == 2000
+    # AO without regeneration kept fed from every-N-transferred callbacks: no -200290
+    assert out["transferred_kept_fed"] and out["transferred_writes"] == [1000] * 5
 
 
 def test_fast_pace_finishes_a_finite_task_that_is_waited_for(fast):

@@ -10,6 +10,9 @@ When an event is due:
 - every N samples acquired into the buffer (AI): realtime, each time the sample clock has
   acquired another N since start; fast, as soon as the reader has taken the previous N
   (fast pace acquires only what is read, so the next N are always "there" once asked for);
+- every N samples transferred from the buffer (AO): each time the generation's clock has
+  taken another N; in fast pace the world moves on to that moment as soon as the stream
+  waits for it (a client waiting for an event is waiting for its time);
 - done: when a finite task has finished (all its samples acquired, or its pulses
   generated). An explicit stop discards pending events and sends none, as DAQmx does.
 """
@@ -23,11 +26,12 @@ import grpc
 from nidaqmx.constants import EveryNSamplesEventType
 from nidaqmx.error_codes import DAQmxErrors
 
-from sim_backends.nidaqmx_grpc.errors import DaqmxStatus, not_modelled
+from sim_backends.nidaqmx_grpc.errors import DaqmxStatus
 from sim_backends.nidaqmx_grpc.simulated_daq import SimulatedDaq
 
 _POLL_S = 0.002
 EVERY_N_ACQUIRED = "every_n_acquired"
+EVERY_N_TRANSFERRED = "every_n_transferred"
 DONE = "done"
 
 
@@ -36,9 +40,10 @@ def register_every_n_samples(
 ) -> None:
     with daq.lock:
         task = daq.task(task_name)
-        if event_type != EveryNSamplesEventType.ACQUIRED_INTO_BUFFER.value:
-            raise not_modelled("every-N-samples-transferred events (buffered output)")
-        if task.kind != "ai":
+        transferred = event_type == EveryNSamplesEventType.TRANSFERRED_FROM_BUFFER.value
+        if transferred and task.kind != "ao":
+            raise DaqmxStatus(DAQmxErrors.EVERY_N_SAMPS_TRANSFERRED_FROM_BUFFER_NOT_FOR_INPUT)
+        if not transferred and task.kind != "ai":
             raise DaqmxStatus(DAQmxErrors.EVERY_N_SAMPS_ACQ_INTO_BUFFER_NOT_FOR_OUTPUT)
         if task.timing is None:
             raise DaqmxStatus(
@@ -46,9 +51,14 @@ def register_every_n_samples(
             )
         if n_samples == 0:
             raise DaqmxStatus(DAQmxErrors.EVERY_N_SAMPS_EVENT_INTERVAL_ZERO_NOT_SUPPORTED)
-        if EVERY_N_ACQUIRED in task.events:
-            raise DaqmxStatus(DAQmxErrors.EVERY_N_SAMPS_ACQ_INTO_BUFFER_EVENT_ALREADY_REGISTERED)
-        task.events[EVERY_N_ACQUIRED] = n_samples
+        event = EVERY_N_TRANSFERRED if transferred else EVERY_N_ACQUIRED
+        if event in task.events:
+            raise DaqmxStatus(
+                DAQmxErrors.EVERY_N_SAMPS_TRANSFERRED_FROM_BUFFER_EVENT_ALREADY_REGISTERED
+                if transferred
+                else DAQmxErrors.EVERY_N_SAMPS_ACQ_INTO_BUFFER_EVENT_ALREADY_REGISTERED
+            )
+        task.events[event] = n_samples
 
 
 def register_done(daq: SimulatedDaq, task_name: str) -> None:
@@ -95,6 +105,36 @@ def every_n_samples_stream(
                     due = acquisition.read_position >= sent * n_samples
                 if acquisition.finite_samples is not None:
                     due = due and (sent + 1) * n_samples <= acquisition.finite_samples
+        if due:
+            sent += 1
+            yield n_samples
+        else:
+            time.sleep(_POLL_S)
+
+
+def every_n_transferred_stream(
+    daq: SimulatedDaq, task_name: str, n_samples: int, context: grpc.ServicerContext
+) -> Iterator[int]:
+    """Output: once per N samples the generation has taken from the buffer (its clock)."""
+    context.send_initial_metadata(())
+    generation, sent = None, 0
+    while context.is_active():
+        with daq.lock:
+            task = _registered(daq, task_name, EVERY_N_TRANSFERRED)
+            if task is None:
+                return
+            if task.generation is not generation:
+                generation, sent = task.generation, 0
+            due = generation is not None and (
+                generation.generated(daq.device_time_s()) >= (sent + 1) * n_samples
+            )
+            if generation is not None and not due and daq.pace == "fast":
+                # fast pace: a client waiting for the event is waiting for that time; the
+                # world goes no further than the samples written (it has no clock to run out)
+                target = (sent + 1) * n_samples
+                if generation.regenerate or target <= generation.buffer.shape[1]:
+                    daq.advance_world_to(generation.started_s + target / generation.rate_hz)
+                    due = True
         if due:
             sent += 1
             yield n_samples

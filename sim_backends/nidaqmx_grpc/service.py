@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from nidaqmx._stubs import nidaqmx_pb2 as pb
 from nidaqmx._stubs import nidaqmx_pb2_grpc as pb_grpc
-from nidaqmx.constants import FillMode, TaskMode, UsageTypeCI
+from nidaqmx.constants import EveryNSamplesEventType, FillMode, TaskMode, UsageTypeCI
 from nidaqmx.error_codes import DAQmxErrors
 from session_pb2 import Session
 
@@ -471,16 +471,24 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
         name, n = _task_name(request), int(request.n_samples)
         event_type = _enum(request, "every_n_samples_event_type")
         events.register_every_n_samples(self.daq, name, event_type, n)
+        transferred = event_type == EveryNSamplesEventType.TRANSFERRED_FROM_BUFFER.value
+        event = events.EVERY_N_TRANSFERRED if transferred else events.EVERY_N_ACQUIRED
+        stream = events.every_n_transferred_stream if transferred else events.every_n_samples_stream
         try:
-            for samples in events.every_n_samples_stream(self.daq, name, n, context):
+            for samples in stream(self.daq, name, n, context):
                 yield pb.RegisterEveryNSamplesEventResponse(
                     every_n_samples_event_type_raw=event_type, n_samples=samples
                 )
         finally:  # a client that cancels without unregistering may register again
-            events.unregister(self.daq, name, events.EVERY_N_ACQUIRED)
+            events.unregister(self.daq, name, event)
 
     def UnregisterEveryNSamplesEvent(self, request, context):
-        events.unregister(self.daq, _task_name(request), events.EVERY_N_ACQUIRED)
+        transferred = (
+            _enum(request, "every_n_samples_event_type")
+            == EveryNSamplesEventType.TRANSFERRED_FROM_BUFFER.value
+        )
+        event = events.EVERY_N_TRANSFERRED if transferred else events.EVERY_N_ACQUIRED
+        events.unregister(self.daq, _task_name(request), event)
         return pb.UnregisterEveryNSamplesEventResponse()
 
     def RegisterDoneEvent(self, request, context):

@@ -586,7 +586,7 @@ class SimulatedDaq:
             return False
         if waited and self.pace == "fast":
             ends = [self.trains.end_s(c.counter) for c in task.channels]
-            self._advance_world_to(max(ends))
+            self.advance_world_to(max(ends))
         now = self.device_time_s()
         return all(self.trains.finished(c.counter, now) for c in task.channels)
 
@@ -594,12 +594,10 @@ class SimulatedDaq:
         generation = task.generation
         assert generation is not None
         if waited and self.pace == "fast":
-            self._advance_world_to(
-                self.world.time_s + generation.seconds_left(self.device_time_s())
-            )
+            self.advance_world_to(self.world.time_s + generation.seconds_left(self.device_time_s()))
         return generation.done(self.device_time_s())
 
-    def _advance_world_to(self, time_s: float) -> None:
+    def advance_world_to(self, time_s: float) -> None:
         """Fast pace: move the world on (no signal recorded) up to a moment, at most
         MAX_CATCH_UP_S ahead (a long train would otherwise cost its whole simulation)."""
         if not math.isfinite(time_s):

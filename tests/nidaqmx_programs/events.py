@@ -45,6 +45,30 @@ with nidaqmx.Task() as task:
     samples = len(task.read(number_of_samples_per_channel=2_000))
     task.register_done_event(None)
 
+# an AO stream without regeneration, kept fed by every-N-transferred callbacks
+import numpy as np  # noqa: E402
+from nidaqmx.constants import RegenerationMode  # noqa: E402
+
+fed = []
+with nidaqmx.Task() as out:
+    out.ao_channels.add_ao_voltage_chan("Dev1/ao1", min_val=-10.0, max_val=10.0)
+    out.timing.cfg_samp_clk_timing(RATE, sample_mode=AcquisitionType.CONTINUOUS)
+    out.out_stream.regen_mode = RegenerationMode.DONT_ALLOW_REGENERATION
+    out.write(np.zeros(3 * EVERY))  # three blocks ahead
+    fed_five = threading.Event()
+
+    def on_transferred(task_handle, event_type, number_of_samples, callback_data):
+        fed.append(out.write(np.full(number_of_samples, 0.5)))
+        if len(fed) == 5:
+            fed_five.set()
+        return 0
+
+    out.register_every_n_samples_transferred_from_buffer_event(EVERY, on_transferred)
+    out.start()
+    kept_fed = fed_five.wait(timeout=10.0)
+    out.stop()
+    out.register_every_n_samples_transferred_from_buffer_event(EVERY, None)
+
 print(
     json.dumps(
         {
@@ -53,6 +77,8 @@ print(
             "done_in_time": done_in_time,
             "done_status": finite_status,
             "finite_samples": samples,
+            "transferred_kept_fed": kept_fed,
+            "transferred_writes": fed[:5],
         }
     )
 )
