@@ -40,3 +40,18 @@ def test_stopping_a_finite_generation_early_returns_stopped_before_done():
 
 def test_stopping_a_finished_generation_returns_no_warning():
     assert _stop_status(100, 2.0) == 0
+
+
+def test_stopping_a_finite_acquisition_early_returns_stopped_before_done():
+    with running_simulated_daq(pace="realtime") as server:
+        channel = grpc.insecure_channel(server.address)
+        options = nidaqmx.GrpcSessionOptions(channel, "")
+        with nidaqmx.Task(grpc_options=options) as task:
+            task.ai_channels.add_ai_voltage_chan("Dev1/ai0")
+            task.timing.cfg_samp_clk_timing(
+                1_000.0, sample_mode=AcquisitionType.FINITE, samps_per_chan=10_000
+            )
+            task.start()
+            stub = pb_grpc.NiDAQmxStub(channel)
+            status = stub.StopTask(pb.StopTaskRequest(task=Session(name=task.name))).status
+    assert status == DAQmxWarnings.STOPPED_BEFORE_DONE.value

@@ -509,18 +509,31 @@ class SimulatedDaq:
         )
 
     def stop(self, task_name: str) -> int:
-        """StopTask; the status it returns: 200010 (STOPPED_BEFORE_DONE) for a finite
-        generation stopped before its last sample, as DAQmx warns, else 0."""
+        """StopTask; the status it returns: 200010 (STOPPED_BEFORE_DONE) for a finite task
+        stopped before its last sample or pulse, as DAQmx warns, else 0."""
         with self.lock:
             task = self.task(task_name)
             status = 0
-            if task.running and task.generation is not None:
-                if task.generation.finite_samples is not None:
-                    if not task.generation.done(self.device_time_s()):
-                        status = DAQmxWarnings.STOPPED_BEFORE_DONE.value
+            if task.running and self._stopped_early(task):
+                status = DAQmxWarnings.STOPPED_BEFORE_DONE.value
             if task.running:
                 self._stop(task)
             return status
+
+    def _stopped_early(self, task: SimTask) -> bool:
+        """A finite acquisition, generation or pulse train that has not finished."""
+        finite = task.timing is not None and task.timing.sample_mode == AcquisitionType.FINITE
+        if task.armed or task.awaiting_reference:
+            return finite
+        if task.generation is not None and task.generation.finite_samples is not None:
+            return not task.generation.done(self.device_time_s())
+        acquisition = task.acquisition
+        if isinstance(acquisition, AiAcquisition) and acquisition.finite_samples is not None:
+            acquisition.sync()
+            return not acquisition.done
+        if task.kind == "co" and (finite or task.timing is None):
+            return not self._co_finished(task)
+        return False
 
     def _stop(self, task: SimTask) -> None:
         self._sync_running_ai()
