@@ -621,7 +621,22 @@ class SimulatedDaq:
             self._advance_world(np.empty((0, piece)), ())
         self._update_line()
 
+    def _trains_matter(self) -> bool:
+        """Only a counter input or a finite train reads the train record. Without one (the
+        rig's PWM loop), skip it: a CI task that starts later counts from its own start."""
+        return any(
+            task.kind == "ci"
+            or (task.kind == "co" and task.running and not self._is_continuous(task))
+            for task in self.tasks.values()
+        )
+
+    @staticmethod
+    def _is_continuous(task: SimTask) -> bool:
+        return task.timing is not None and task.timing.sample_mode == AcquisitionType.CONTINUOUS
+
     def _update_trains(self) -> None:
+        if not self._trains_matter():
+            return
         now = self.device_time_s()
         generating: dict[str, PulseSpec] = {}
         for task in self.tasks.values():
