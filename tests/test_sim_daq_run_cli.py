@@ -40,10 +40,10 @@ def test_the_program_exit_status_is_returned_and_it_sees_the_device_address():
     ("args", "says"),
     [
         (("sim-daq", "--seed=-1"), "--seed -1"),
-        (("sim-daq", "run", "--seed=-1", "--", "python", "-c", "pass"), "--seed -1"),
+        (("sim-daq", "run", "--seed=-1", "--", sys.executable, "-c", "pass"), "--seed -1"),
         (("sim-daq", "run"), "no command"),
         (("sim-daq", "run", "--", "no-such-program-here"), "command not found"),
-        (("sim-daq", "run", "--port", "70000", "--", "python"), "--port 70000"),
+        (("sim-daq", "run", "--port", "70000", "--", sys.executable), "--port 70000"),
         (("sim-daq", "--pace", "slow"), "--pace"),
     ],
 )
