@@ -1,10 +1,11 @@
 """The simulated USB-6361 itself: its tasks, their states, and the world on its terminals.
 
 What a real device checks is refused with the real DAQmx code: channel and timing checks
-in channels.py, and here task state (a resource two running tasks want: -50103; a write
-after the watchdog expired: -200678). What the simulation does not model is refused with
-`not_modelled` instead of being guessed. No gRPC here: the servicer (service.py) calls in
-from its worker threads, and one lock serialises access to the one world.
+in channels.py, and here (with the daq_*.py mixins) task state: a resource two running
+tasks want, -50103; a write after the watchdog expired, -200678. What the simulation does
+not model is refused with `not_modelled` instead of being guessed. No gRPC here: the
+servicer (service.py) calls in from its worker threads, and one lock serialises access to
+the one world.
 
 The compressor line is derived, never stored: `_compressor_line_duty` works out what the
 wired counter's output does now (generating, idling at its idle state, forced by an
@@ -21,48 +22,40 @@ import time
 from collections.abc import Sequence
 
 import numpy as np
-from nidaqmx.constants import (
-    AcquisitionType,
-    Level,
-    WatchdogCOExpirState,
-    WDTTaskAction,
-)
+from nidaqmx.constants import AcquisitionType, Level
 from nidaqmx.error_codes import DAQmxErrors, DAQmxWarnings
 
-from sim_backends.nidaqmx_grpc import (
-    channels,  # module: never shadow it with a local
-    counter_channels,
-    digital,
-    triggers,
-)
+# `channels` is a module: never shadow it with a local
+from sim_backends.nidaqmx_grpc import channels, digital, triggers
 from sim_backends.nidaqmx_grpc.acquisition import (
     AiAcquisition,
     default_buffer_samples,
     world_pieces,
 )
+from sim_backends.nidaqmx_grpc.daq_counters import CounterMixin
+from sim_backends.nidaqmx_grpc.daq_digital import DIO_MAX_RATE_HZ, LINE_SIGNAL, DigitalMixin
+from sim_backends.nidaqmx_grpc.daq_triggers import TriggerMixin
+from sim_backends.nidaqmx_grpc.daq_watchdog import WatchdogMixin
 from sim_backends.nidaqmx_grpc.device import SimulatedUsb6361
 from sim_backends.nidaqmx_grpc.errors import DaqmxStatus, not_modelled
 from sim_backends.nidaqmx_grpc.generation import AoGeneration
 from sim_backends.nidaqmx_grpc.on_demand import MAX_CATCH_UP_S, OnDemandAi
-from sim_backends.nidaqmx_grpc.pulse_trains import PulseSpec, PulseTrains, ticks_for
+from sim_backends.nidaqmx_grpc.pulse_trains import PulseTrains
 from sim_backends.nidaqmx_grpc.sample_clock import SampleClock
-from sim_backends.nidaqmx_grpc.tasks import (
-    CoChannel,
-    SimTask,
-    Timing,
-)
+from sim_backends.nidaqmx_grpc.tasks import CoChannel, SimTask, Timing
 from sim_backends.nidaqmx_grpc.wiring import DEFAULT_WIRING, Wiring
 from sim_backends.world import SimWorld
 
 PACES = ("fast", "realtime")
 AO_SIGNAL = "ao:"  # an AI channel's "signal" when it is jumpered to an AO channel
-LINE_SIGNAL = "dio:"  # a timed DI channel's "signal": a digital line's level
 DEVICE_SIGNALS = (AO_SIGNAL, LINE_SIGNAL)  # made by the device, not by the world
-DIO_MAX_RATE_HZ = 10e6  # port0's correlated DIO (nidaqmx.md §4)
 _POLL_S = 0.02  # longest single sleep of a waiting realtime read: stays responsive to stop
 
 
-class SimulatedDaq:
+class SimulatedDaq(TriggerMixin, CounterMixin, DigitalMixin, WatchdogMixin):
+    """The device. Its triggers, counters, digital lines and watchdog live in the mixins
+    of daq_triggers.py, daq_counters.py, daq_digital.py and daq_watchdog.py."""
+
     def __init__(
         self,
         world: SimWorld,
@@ -108,28 +101,6 @@ class SimulatedDaq:
             name = session_name or f"_unnamedTask<{next(self._unnamed)}>"
             self.tasks[name] = SimTask(name, owner=owner)
             return name, True
-
-    def create_watchdog_task(
-        self, device_name: str, session_name: str, timeout_s: float, behavior: int, owner: str = ""
-    ) -> tuple[str, bool]:
-        with self.lock:
-            if device_name != self.device.name:
-                raise DaqmxStatus(
-                    DAQmxErrors.INVALID_DEVICE_ID, f"Device {device_name!r} is not present."
-                )
-            if not self.device.watchdog_supported:
-                raise DaqmxStatus(DAQmxErrors.WATCHDOG_TIMER_NOT_SUPPORTED)
-            if not (timeout_s == -1 or timeout_s > 0):
-                raise DaqmxStatus(
-                    DAQmxErrors.WATCHDOG_TIMEOUT_OUT_OF_RANGE_AND_NOT_SPECIAL_VAL,
-                    f"Watchdog timeout {timeout_s} s.",
-                )
-            name, new = self.create_task(session_name, behavior, owner)
-            task = self.tasks[name]
-            if new:
-                task.kind = "watchdog"
-                task.watchdog_timeout_s = timeout_s
-            return name, new
 
     def task(self, name: str) -> SimTask:
         task = self.tasks.get(name)
@@ -189,27 +160,6 @@ class SimulatedDaq:
             new = make(self.device, *args, **kwargs)
             self._claim_kind(task, kind)
             task.channels.extend(new)
-
-    def add_co_pulse_time_channel(self, task_name: str, *args) -> None:
-        """Arguments as CreateCOPulseChanTime (counter_channels.co_pulse_time_channels)."""
-        self._add_counter(task_name, "co", counter_channels.co_pulse_time_channels, *args)
-
-    def add_co_pulse_ticks_channel(self, task_name: str, *args) -> None:
-        """Arguments as CreateCOPulseChanTicks (counter_channels.co_pulse_ticks_channels)."""
-        self._add_counter(task_name, "co", counter_channels.co_pulse_ticks_channels, *args)
-
-    def add_digital_channels(
-        self, task_name: str, lines: str, name: str, grouping: int, *, output: bool
-    ) -> None:
-        """CreateDOChan / CreateDIChan (digital.digital_channels)."""
-        kind = "do" if output else "di"
-        self._add_counter(
-            task_name, kind, digital.digital_channels, lines, name, grouping, output=output
-        )
-
-    def add_ci_channel(self, task_name: str, *args, **kwargs) -> None:
-        """A counter input (counter_channels.ci_channels)."""
-        self._add_counter(task_name, "ci", counter_channels.ci_channels, *args, **kwargs)
 
     # -- timing -------------------------------------------------------------------------
     def cfg_samp_clk_timing(
@@ -367,105 +317,6 @@ class SimulatedDaq:
         if task.kind == "di" and task.timing is not None:
             task.acquisition = self._new_line_acquisition(task)
 
-    def _new_line_acquisition(self, task: SimTask) -> AiAcquisition:
-        """A clocked DI task samples its lines' levels as AI samples volts (not quantised)."""
-        timing = task.timing
-        assert timing is not None and timing.rate_hz is not None
-        finite = timing.samps_per_chan if timing.sample_mode == AcquisitionType.FINITE else None
-        lines = [line for c in task.channels for line in c.lines]
-        buffer = finite or max(timing.samps_per_chan, default_buffer_samples(timing.rate_hz))
-        return AiAcquisition(
-            self._advance_world,
-            self.world.overflow_due,
-            [LINE_SIGNAL + line for line in lines],
-            [10.0] * len(lines),
-            SampleClock.for_rate(timing.rate_hz, self.world.sample_rate_hz),
-            buffer,
-            finite,
-            realtime=self.pace == "realtime",
-            quantise=False,
-        )
-
-    # -- triggers -----------------------------------------------------------------------
-    def cfg_start_trigger(self, task_name: str, source: str, edge: int) -> None:
-        with self.lock:
-            task = self.task(task_name)
-            task.start_trigger = triggers.digital_trigger(self.device, task.kind, source, edge)
-
-    def cfg_reference_trigger(self, task_name: str, source: str, edge: int, pre: int) -> None:
-        with self.lock:
-            task = self.task(task_name)
-            if task.kind != "ai":
-                raise not_modelled("reference triggers on tasks other than analog input")
-            trigger = triggers.digital_trigger(self.device, task.kind, source, edge, pre)
-            finite = None
-            if task.timing is not None and task.timing.sample_mode == AcquisitionType.FINITE:
-                finite = task.timing.samps_per_chan
-            triggers.check_reference(trigger, finite)
-            task.reference_trigger = trigger
-
-    def set_retriggerable(self, task_name: str, value: bool) -> None:
-        with self.lock:
-            task = self.task(task_name)
-            if value and task.kind != "ai":
-                raise not_modelled("retriggering tasks other than finite analog input")
-            if task.running:
-                raise DaqmxStatus(DAQmxErrors.CAN_NOT_PERFORM_OP_WHILE_TASK_RUNNING)
-            task.retriggerable = bool(value)
-
-    def disable_trigger(self, task_name: str, which: str) -> None:
-        with self.lock:
-            task = self.task(task_name)
-            setattr(task, f"{which}_trigger", None)
-
-    def _line_changed(self, line: str, was_high: bool, is_high: bool) -> None:
-        """Fire the triggers whose source follows this digital line."""
-        for task in list(self.tasks.values()):
-            if task.armed and task.start_trigger is not None:
-                trigger = task.start_trigger
-                source_line = triggers.line_of_source(self.device, self.wiring, trigger.source)
-                if source_line == line and triggers.fires(trigger, was_high, is_high):
-                    self._start_clock(task)
-            elif task.retriggerable and task.running and task.start_trigger is not None:
-                trigger = task.start_trigger
-                source_line = triggers.line_of_source(self.device, self.wiring, trigger.source)
-                acquisition = task.acquisition
-                if (
-                    source_line == line
-                    and triggers.fires(trigger, was_high, is_high)
-                    and isinstance(acquisition, AiAcquisition)
-                    and task.timing is not None
-                ):
-                    acquisition.retrigger(task.timing.samps_per_chan)
-            elif task.awaiting_reference and task.reference_trigger is not None:
-                trigger = task.reference_trigger
-                source_line = triggers.line_of_source(self.device, self.wiring, trigger.source)
-                if source_line == line and triggers.fires(trigger, was_high, is_high):
-                    self._reference_edge(task, trigger)
-
-    def _reference_edge(self, task: SimTask, trigger: triggers.DigitalTrigger) -> None:
-        acquisition = task.acquisition
-        assert isinstance(acquisition, AiAcquisition) and task.timing is not None
-        if acquisition.reference_triggered(trigger.pretrigger_samples, task.timing.samps_per_chan):
-            task.awaiting_reference = False
-
-    def _wait_for_trigger(self, task: SimTask, timeout_s: float) -> None:
-        """A read of an armed task waits for its trigger, up to the read's timeout."""
-        deadline = math.inf if timeout_s < 0 else time.monotonic() + timeout_s
-        while True:
-            with self.lock:
-                if not (task.armed or task.awaiting_reference):
-                    return
-                if not task.running:
-                    raise DaqmxStatus(DAQmxErrors.INVALID_TASK, "The task stopped.")
-            if time.monotonic() >= deadline:
-                raise DaqmxStatus(
-                    DAQmxErrors.SAMPLES_NOT_YET_AVAILABLE,
-                    f"The trigger did not come within {timeout_s} s.",
-                    samps_per_chan_read=0,
-                )
-            time.sleep(_POLL_S / 4)
-
     def _new_generation(self, task: SimTask) -> AoGeneration:
         timing = task.timing
         assert timing is not None and timing.rate_hz is not None and task.output_buffer is not None
@@ -576,33 +427,6 @@ class SimulatedDaq:
                 return task.acquisition.done
             return not task.running
 
-    # -- counters -----------------------------------------------------------------------
-    def device_time_s(self) -> float:
-        """The clock counters run on: wall time in realtime pace, world time in fast pace."""
-        if self.pace == "realtime":
-            return time.monotonic() - self._created_s
-        return self.world.time_s
-
-    def pulse_spec(self, task: SimTask, channel: CoChannel) -> PulseSpec:
-        high, low = ticks_for(channel.frequency_hz, channel.duty_cycle)
-        pulses = None
-        if task.timing is None:
-            pulses = 1  # no implicit timing: a single pulse
-        elif task.timing.sample_mode == AcquisitionType.FINITE:
-            pulses = task.timing.samps_per_chan
-        return PulseSpec(high, low, channel.initial_delay_s, pulses)
-
-    def _co_finished(self, task: SimTask, *, waited: bool = False) -> bool:
-        """A running finite train has made all its pulses. Fast pace: waiting for one moves
-        the world on to its end at once, as waiting for a finite acquisition does."""
-        if task.timing is not None and task.timing.sample_mode == AcquisitionType.CONTINUOUS:
-            return False
-        if waited and self.pace == "fast":
-            ends = [self.trains.end_s(c.counter) for c in task.channels]
-            self.advance_world_to(max(ends))
-        now = self.device_time_s()
-        return all(self.trains.finished(c.counter, now) for c in task.channels)
-
     def _ao_finished(self, task: SimTask, *, waited: bool = False) -> bool:
         generation = task.generation
         assert generation is not None
@@ -620,58 +444,6 @@ class SimulatedDaq:
         for piece in world_pieces(samples):
             self._advance_world(np.empty((0, piece)), ())
         self._update_line()
-
-    def _trains_matter(self) -> bool:
-        """Only a counter input or a finite train reads the train record. Without one (the
-        rig's PWM loop), skip it: a CI task that starts later counts from its own start."""
-        return any(
-            task.kind == "ci"
-            or (task.kind == "co" and task.running and not self._is_continuous(task))
-            for task in self.tasks.values()
-        )
-
-    @staticmethod
-    def _is_continuous(task: SimTask) -> bool:
-        return task.timing is not None and task.timing.sample_mode == AcquisitionType.CONTINUOUS
-
-    def _update_trains(self) -> None:
-        if not self._trains_matter():
-            return
-        now = self.device_time_s()
-        generating: dict[str, PulseSpec] = {}
-        for task in self.tasks.values():
-            if task.kind == "co" and task.running:
-                if self._forced_by_watchdog(task):
-                    continue
-                for channel in task.channels:
-                    generating[channel.counter] = self.pulse_spec(task, channel)
-        for counter in self.device.co_physical_channels:
-            self.trains.set(counter, generating.get(counter), now)
-
-    def _forced_by_watchdog(self, task: SimTask) -> bool:
-        return any(
-            other.kind == "watchdog"
-            and other.watchdog_expired
-            and c.counter in other.watchdog_states
-            for other in self.tasks.values()
-            for c in task.channels
-        )
-
-    def counter_driving(self, terminal: str) -> str | None:
-        """Which counter's output reaches a terminal: directly (its output PFI or its
-        internal output) or through a jumper of the wiring."""
-        terminal = "/" + terminal.strip("/")
-        terminal = self.wiring.jumpers.get(terminal, terminal)
-        for counter in self.device.co_physical_channels:
-            index = counter.rsplit("ctr", 1)[1]
-            if terminal == f"/{self.device.name}/Ctr{index}InternalOutput":
-                return counter
-        for task in self.tasks.values():
-            if task.kind == "co":
-                for channel in task.channels:
-                    if channel.output_terminal == terminal:
-                        return channel.counter
-        return None
 
     # -- the world ----------------------------------------------------------------------
     def world_lag_samples(self) -> int:
@@ -734,17 +506,6 @@ class SimulatedDaq:
                 out[row] = self.ao_output(signal[len(AO_SIGNAL) :], first, out.shape[1])
             elif signal.startswith(LINE_SIGNAL):
                 out[row] = self.line_levels_at(signal[len(LINE_SIGNAL) :], first, out.shape[1])
-
-    def line_levels_at(self, line: str, first_world_index: int, n: int) -> np.ndarray:
-        """A digital line's level at world samples first .. first + n - 1, as 0.0 / 1.0."""
-        driver = self._line_driver(line)
-        for task in self.tasks.values():
-            generation = task.generation
-            if task.kind == "do" and task.running and generation is not None:
-                lines = [ln for c in task.channels for ln in c.lines]
-                if driver in lines:
-                    return generation.values_at(first_world_index, n)[lines.index(driver)]
-        return np.full(n, float(self.digital_levels.get(driver, False)))
 
     def ao_output(self, physical: str, first_world_index: int, n: int) -> np.ndarray:
         """What an AO channel drives at world samples first .. first + n - 1."""
@@ -906,12 +667,6 @@ class SimulatedDaq:
             channel.frequency_hz, channel.duty_cycle = frequency_hz, duty_cycle
         self._update_line()
 
-    def _refuse_if_watchdog_expired(self, task: SimTask) -> None:
-        for other in self.tasks.values():
-            if other.kind == "watchdog" and other.watchdog_expired:
-                if any(c.counter in other.watchdog_states for c in task.channels):
-                    raise DaqmxStatus(DAQmxErrors.WRITE_FAILED_BECAUSE_WATCHDOG_EXPIRED)
-
     def write_analog_output(self, task_name: str, values, auto_start: bool) -> int:
         """`values`: (n_channels, n) volts, or one value per channel. On demand (no sample
         clock) one sample each; with a sample clock they fill or extend the buffer."""
@@ -971,146 +726,3 @@ class SimulatedDaq:
         else:
             generation.append(data)
         return data.shape[1]
-
-    # -- digital I/O --------------------------------------------------------------------
-    def write_digital_samples(self, task_name: str, levels: np.ndarray, auto_start: bool) -> int:
-        """A clocked DO task: levels (every line of every channel, n samples) fill or
-        extend its buffer, as AO samples do."""
-        with self.lock:
-            task = self.task(task_name)
-            if task.kind != "do":
-                raise DaqmxStatus(DAQmxErrors.INVALID_TASK, f"{task_name!r} has no DO channels.")
-            if task.timing is None:
-                raise DaqmxStatus(
-                    DAQmxErrors.INVALID_ATTRIBUTE_VALUE,
-                    "An on-demand DO task writes one sample per channel; configure a "
-                    "sample clock for more.",
-                    samps_per_chan_written=0,
-                )
-            return self._write_output_buffer(task, levels.astype(float), auto_start)
-
-    def write_digital(self, task_name: str, levels: list[list[bool]], auto_start: bool) -> int:
-        """One sample per channel: levels[i] are channel i's lines, in bit order."""
-        with self.lock:
-            task = self.task(task_name)
-            if task.kind != "do":
-                raise DaqmxStatus(DAQmxErrors.INVALID_TASK, f"{task_name!r} has no DO channels.")
-            if task.timing is not None:
-                array = np.array([level for channel in levels for level in channel], dtype=float)
-                return self.write_digital_samples(task_name, array[:, None], auto_start)
-            if not task.running:
-                if not auto_start:
-                    raise not_modelled("digital values written before start without auto_start")
-                self._start(task)
-            self._sync_running_ai()  # an edge lands at the sample it happened at
-            for channel, values in zip(task.channels, levels, strict=True):
-                for line, level in zip(channel.lines, values, strict=True):
-                    was_high = self.digital_levels.get(line, False)
-                    self.digital_levels[line] = bool(level)
-                    if was_high != bool(level):
-                        self._line_changed(line, was_high, bool(level))
-            return 1
-
-    def read_digital(self, task_name: str) -> list[list[bool]]:
-        """Each channel's lines now, in bit order (software-timed: one sample)."""
-        with self.lock:
-            task = self.task(task_name)
-            if task.kind not in ("di", "do"):
-                raise DaqmxStatus(DAQmxErrors.INVALID_TASK, f"{task_name!r} has no DI channels.")
-            if task.timing is not None and task.kind == "di":
-                raise not_modelled("a one-sample read of a clocked DI task")
-            return [[self.line_level(line) for line in c.lines] for c in task.channels]
-
-    def _line_driver(self, line: str) -> str:
-        """The line whose output a line reads: itself, or what the wiring connects to it."""
-        if line in self.digital_levels or self._generating_line(line):
-            return line
-        pfi = digital.pfi_of_line(self.device, line)
-        source = self.wiring.jumpers.get(pfi) if pfi is not None else None
-        driving = digital.line_of_terminal(self.device, source) if source else None
-        return driving or line
-
-    def _generating_line(self, line: str) -> bool:
-        return any(
-            task.kind == "do"
-            and task.running
-            and task.generation is not None
-            and any(line in c.lines for c in task.channels)
-            for task in self.tasks.values()
-        )
-
-    def line_level(self, line: str) -> bool:
-        """What a digital line reads now: the level driving it (a DO line's static level or
-        its clocked output), else 0 (nothing drives it)."""
-        driver = self._line_driver(line)
-        for task in self.tasks.values():
-            generation = task.generation
-            if task.kind == "do" and task.running and generation is not None:
-                lines = [ln for c in task.channels for ln in c.lines]
-                if driver in lines:
-                    return bool(generation.values_now(self.device_time_s())[lines.index(driver)])
-        return self.digital_levels.get(driver, False)
-
-    # -- watchdog -----------------------------------------------------------------------
-    def configure_watchdog_co(self, task_name: str, channel_names: str, states: list[int]) -> None:
-        with self.lock:
-            task = self.task(task_name)
-            if task.kind != "watchdog":
-                raise DaqmxStatus(DAQmxErrors.ACTION_NOT_SUPPORTED_TASK_NOT_WATCHDOG)
-            counters = self.device.resolve(channel_names, "ctr")
-            if len(states) != len(counters):
-                raise channels.invalid(f"{len(counters)} counters but {len(states)} states.")
-            for counter, raw in zip(counters, states, strict=True):
-                state = channels.enum_value(WatchdogCOExpirState, raw, "counter expiration state")
-                if state == WatchdogCOExpirState.NO_CHANGE:
-                    raise not_modelled("the NO_CHANGE counter expiration state")
-                task.watchdog_states[counter] = Level(state.value)
-
-    def control_watchdog(self, task_name: str, action: int) -> None:
-        with self.lock:
-            task = self.task(task_name)
-            if task.kind != "watchdog":
-                raise DaqmxStatus(DAQmxErrors.ACTION_NOT_SUPPORTED_TASK_NOT_WATCHDOG)
-            what = channels.enum_value(WDTTaskAction, action, "watchdog action")
-            self._sync_running_ai()
-            if what == WDTTaskAction.RESET_TIMER:
-                if task.watchdog_expired:
-                    raise DaqmxStatus(DAQmxErrors.CANT_RESET_EXPIRED_WATCHDOG)
-                self._reset_watchdog(task)
-            else:
-                task.watchdog_expired = False
-                self._reset_watchdog(task)
-                self._update_line()
-
-    def watchdog_expired(self, task_name: str) -> bool:
-        with self.lock:
-            self._sync_running_ai()
-            return self.task(task_name).watchdog_expired
-
-    def _reset_watchdog(self, task: SimTask) -> None:
-        # The simulated watchdog counts the sample clock (the world's time), not wall time:
-        # in fast mode that is the only clock there is; in realtime mode they agree.
-        if task.watchdog_timeout_s > 0:
-            task.watchdog_deadline_sample = self.world.sample_index + int(
-                round(task.watchdog_timeout_s * self.world.sample_rate_hz)
-            )
-        else:  # -1: the timer never expires
-            task.watchdog_deadline_sample = None
-
-    def _watchdog_deadline(self) -> int | None:
-        deadlines = [
-            t.watchdog_deadline_sample
-            for t in self.tasks.values()
-            if t.kind == "watchdog" and t.running and t.watchdog_deadline_sample is not None
-        ]
-        return min(deadlines) if deadlines else None
-
-    def _expire_watchdogs(self) -> None:
-        now = self.world.sample_index
-        for task in self.tasks.values():
-            deadline = task.watchdog_deadline_sample
-            if task.kind == "watchdog" and task.running and deadline is not None:
-                if deadline <= now:
-                    task.watchdog_expired = True
-                    task.watchdog_deadline_sample = None
-        self._update_line()
