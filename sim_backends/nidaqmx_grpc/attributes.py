@@ -16,19 +16,24 @@ from nidaqmx.constants import (
     ChannelType,
     FrequencyUnits,
     OverwriteMode,
+    RegenerationMode,
+    ResolutionType,
     SampleTimingType,
     UsageTypeAI,
     UsageTypeAO,
-    UsageTypeCO,
+    UsageTypeCI,
 )
 from nidaqmx.error_codes import DAQmxErrors
 from nidaqmx.utils import unflatten_channel_string
 
 from drivers import usb6361_spec as spec
+from sim_backends.nidaqmx_grpc import raw_codes
 from sim_backends.nidaqmx_grpc.device import AO_MAX_UPDATE_RATE_HZ, DRIVER_VERSION
+from sim_backends.nidaqmx_grpc.digital import DigitalChannel
 from sim_backends.nidaqmx_grpc.errors import DaqmxStatus, not_modelled
+from sim_backends.nidaqmx_grpc.sample_clock import TIMEBASE_HZ, divisor_for
 from sim_backends.nidaqmx_grpc.simulated_daq import SimulatedDaq
-from sim_backends.nidaqmx_grpc.tasks import AiChannel, AoChannel, CoChannel, SimTask
+from sim_backends.nidaqmx_grpc.tasks import AiChannel, AoChannel, CiChannel, CoChannel, SimTask
 
 
 @dataclass
@@ -64,7 +69,10 @@ def _chan_type(t: Target) -> int:
         AiChannel: ChannelType.ANALOG_INPUT,
         AoChannel: ChannelType.ANALOG_OUTPUT,
         CoChannel: ChannelType.COUNTER_OUTPUT,
+        CiChannel: ChannelType.COUNTER_INPUT,
     }
+    if isinstance(channel, DigitalChannel):
+        return (ChannelType.DIGITAL_OUTPUT if channel.output else ChannelType.DIGITAL_INPUT).value
     return kinds[type(channel)].value
 
 
@@ -73,6 +81,13 @@ def _timing(t: Target):
     if t.task.timing is None:
         raise not_modelled("timing attributes of a task without configured timing")
     return t.task.timing
+
+
+def _clocked(t: Target):
+    timing = _timing(t)
+    if timing.rate_hz is None:
+        raise not_modelled("sample clock attributes of an implicitly timed task")
+    return timing
 
 
 def _ai_only(t: Target) -> AiChannel:
@@ -96,6 +111,66 @@ def _ao_only(t: Target) -> AoChannel:
     return channel
 
 
+def _ci_only(t: Target) -> CiChannel:
+    channel = t.one_channel()
+    if not isinstance(channel, CiChannel):
+        raise not_modelled("this attribute on a non-counter-input channel")
+    return channel
+
+
+def _ci_terminal(measurements: tuple[UsageTypeCI, ...]) -> tuple[Getter, Setter]:
+    """The terminal attribute of one kind of counter input (edges, frequency, ...)."""
+
+    def check(t: Target) -> CiChannel:
+        channel = _ci_only(t)
+        if UsageTypeCI(channel.measurement) not in measurements:
+            raise not_modelled("a terminal attribute of another counter measurement")
+        return channel
+
+    def getter(t: Target) -> str:
+        return check(t).terminal
+
+    def setter(t: Target, value: str) -> None:
+        for channel in t.channels():
+            if isinstance(channel, CiChannel):
+                channel.terminal = t.daq.device.resolve_terminal(value)
+
+    return getter, setter
+
+
+_EDGES_TERM = _ci_terminal((UsageTypeCI.COUNT_EDGES,))
+_FREQ_TERM = _ci_terminal((UsageTypeCI.FREQUENCY,))
+_PERIOD_TERM = _ci_terminal((UsageTypeCI.PERIOD,))
+_WIDTH_TERM = _ci_terminal((UsageTypeCI.PULSE_WIDTH_DIGITAL,))
+_PULSE_TERM = _ci_terminal(
+    (UsageTypeCI.PULSE_FREQ, UsageTypeCI.PULSE_TIME, UsageTypeCI.PULSE_TICKS)
+)
+
+
+def _co_spec(t: Target):
+    channel = _co_only(t)
+    return t.daq.pulse_spec(_task(t), channel)
+
+
+def _regen_mode(t: Target) -> int:
+    allowed = _task(t).ao_regenerate
+    return (
+        RegenerationMode.ALLOW_REGENERATION if allowed else RegenerationMode.DONT_ALLOW_REGENERATION
+    ).value
+
+
+def _set_regen_mode(t: Target, value: int) -> None:
+    task = _task(t)
+    if task.running:
+        raise DaqmxStatus(DAQmxErrors.CAN_NOT_PERFORM_OP_WHILE_TASK_RUNNING)
+    task.ao_regenerate = RegenerationMode(value) == RegenerationMode.ALLOW_REGENERATION
+
+
+def _most_lines(t: Target) -> int:
+    """di/do_num_booleans_per_chan: the most lines any channel of the task has."""
+    return max((len(getattr(c, "lines", [])) for c in _task(t).channels), default=0)
+
+
 def _task(t: Target) -> SimTask:
     assert t.task is not None
     return t.task
@@ -110,6 +185,8 @@ def _acquired(t: Target) -> int:
 
 
 def _default_read_count(t: Target) -> int:
+    if _task(t).timing is None:  # on demand: one sample per channel
+        return 1
     timing = _timing(t)
     if timing.sample_mode == AcquisitionType.FINITE:
         return timing.samps_per_chan
@@ -174,6 +251,11 @@ GETTERS: dict[tuple[str, str], dict[int, Getter]] = {
         0x231F: lambda t: ", ".join(_device(t).ao_physical_channels),
         0x2324: lambda t: ", ".join(_device(t).co_physical_channels),  # X Series: ci = co
         0x2325: lambda t: ", ".join(_device(t).co_physical_channels),
+        0x2320: lambda t: ", ".join(_device(t).digital_lines),  # DI lines = DO lines
+        0x2322: lambda t: ", ".join(_device(t).digital_lines),
+        0x2321: lambda t: ", ".join(_device(t).digital_ports),
+        0x2323: lambda t: ", ".join(_device(t).digital_ports),
+        0x2A40: lambda t: ", ".join(_device(t).terminals),
     },
     ("Device", "DoubleArray"): {
         0x2990: lambda t: _device(t).ai_voltage_ranges,
@@ -184,14 +266,22 @@ GETTERS: dict[tuple[str, str], dict[int, Getter]] = {
         0x298D: _device_value(spec.AI_MAX_AGGREGATE_RATE_HZ),
         0x298E: _device_value(spec.TIMEBASE_HZ / 2**32),  # 32-bit divider
         0x29A2: _device_value(spec.TIMEBASE_HZ),
+        0x29A0: _device_value(spec.TIMEBASE_HZ),
         0x2997: _device_value(AO_MAX_UPDATE_RATE_HZ),
     },
     ("Device", "Int32"): {0x29A9: lambda t: _device(t).product_category.value},
     ("Device", "UInt32"): {
         0x632: lambda t: _device(t).serial_number,
         0x231D: lambda t: _device(t).product_number,
+        0x299F: _device_value(32),  # counter width, bits
+        0x29A1: _device_value(32),
     },
-    ("Device", "Bool"): {0x22CA: _device_value(True)},  # honest: it is simulated
+    ("Device", "Bool"): {
+        0x22CA: _device_value(True),  # honest: it is simulated
+        0x2984: _device_value(True),  # analog triggering: the device has it (we refuse it)
+        0x2985: _device_value(True),  # digital triggering
+        0x298F: _device_value(False),  # X Series multiplexes one ADC: not simultaneous
+    },
     ("Task", "String"): {
         0x1276: lambda t: _task(t).name,
         0x1273: lambda t: _task(t).channel_names(),
@@ -201,8 +291,12 @@ GETTERS: dict[tuple[str, str], dict[int, Getter]] = {
         0x187F: _chan_type,
         0x0695: _kind_value(_ai_only, UsageTypeAI.VOLTAGE.value),
         0x1097: lambda t: _ai_only(t).terminal_config,
+        0x1764: _kind_value(_ai_only, ResolutionType.BITS.value),
         0x1108: _kind_value(_ao_only, UsageTypeAO.VOLTAGE.value),
-        0x18B5: _kind_value(_co_only, UsageTypeCO.PULSE_FREQUENCY.value),
+        0x18B5: lambda t: _co_only(t).usage,
+        0x18A0: lambda t: _ci_only(t).measurement,
+        0x697: lambda t: _ci_only(t).edge.value,
+        0x696: lambda t: _ci_only(t).direction.value,
         0x1170: lambda t: _co_only(t).idle_state.value,
         0x18D5: _kind_value(_co_only, FrequencyUnits.HZ.value),
     },
@@ -215,13 +309,36 @@ GETTERS: dict[tuple[str, str], dict[int, Getter]] = {
         0x1816: lambda t: -_ai_only(t).half_range_v,
         0x1187: lambda t: _ao_only(t).min_v,
         0x1186: lambda t: _ao_only(t).max_v,
+        0x1765: _kind_value(_ai_only, float(raw_codes.resolution_bits())),
+        0x18BA: lambda t: _co_spec(t).high_s,
+        0x18BB: lambda t: _co_spec(t).low_s,
+        0x18BC: lambda t: _co_only(t).initial_delay_s,
+        0x18B2: _kind_value(_ci_only, spec.TIMEBASE_HZ),
+        0x182C: _kind_value(_ao_only, float(spec.AI_RESOLUTION_BITS)),  # 16-bit DACs too
+    },
+    ("Chan", "DoubleArray"): {
+        0x1930: lambda t: raw_codes.scaling_coefficients(_ai_only(t).half_range_v),
+    },
+    ("Chan", "UInt32"): {
+        0x22DA: _kind_value(_ai_only, raw_codes.RAW_SAMPLE_BITS),
+        0x1169: lambda t: _co_spec(t).high_ticks,
+        0x1171: lambda t: _co_spec(t).low_ticks,
+        0x698: lambda t: _ci_only(t).initial_count,
     },
     ("Chan", "String"): {
-        0x18F5: lambda t: getattr(t.one_channel(), "physical_channel", None) or _co_only(t).counter,
+        0x18F5: lambda t: (
+            getattr(t.one_channel(), "physical_channel", None) or t.one_channel().counter
+        ),
         0x18E1: lambda t: _co_only(t).output_terminal,
+        0x18C7: _EDGES_TERM[0],
+        0x18A2: _FREQ_TERM[0],
+        0x18A4: _PERIOD_TERM[0],
+        0x18AA: _WIDTH_TERM[0],
+        0x2F04: _PULSE_TERM[0],
     },
     ("Read", "UInt32"): {
         0x217B: lambda t: len(_task(t).channels),
+        0x217C: lambda t: _most_lines(t),
         0x1223: lambda t: t.daq.available(_task(t).name),
         0x31E8: _default_read_count,
     },
@@ -229,7 +346,11 @@ GETTERS: dict[tuple[str, str], dict[int, Getter]] = {
         0x192A: _acquired,
         0x1221: lambda t: 0 if _task(t).acquisition is None else _task(t).acquisition.read_position,
     },
-    ("Write", "UInt32"): {0x217E: lambda t: len(_task(t).channels)},
+    ("Write", "Int32"): {0x1453: lambda t: _regen_mode(t)},
+    ("Write", "UInt32"): {
+        0x217E: lambda t: len(_task(t).channels),
+        0x217F: lambda t: _most_lines(t),
+    },
     ("Read", "String"): {0x1823: lambda t: _task(t).channel_names()},
     ("Read", "Int32"): {0x1211: lambda t: OverwriteMode.DO_NOT_OVERWRITE_UNREAD_SAMPLES.value},
     ("Read", "Bool"): {0x1215: lambda t: False},
@@ -242,6 +363,7 @@ GETTERS: dict[tuple[str, str], dict[int, Getter]] = {
     ("Timing", "Double"): {
         0x1344: lambda t: _timing(t).rate_hz or 0.0,
         0x22C8: _ai_rate_limit,
+        0x1303: lambda t: (_clocked(t), float(TIMEBASE_HZ))[1],
     },
     ("Timing", "Int32"): {
         0x1300: lambda t: _timing(t).sample_mode.value,
@@ -252,13 +374,24 @@ GETTERS: dict[tuple[str, str], dict[int, Getter]] = {
         ),
     },
     ("Timing", "UInt64"): {0x1310: lambda t: _timing(t).samps_per_chan},
+    ("Timing", "UInt32"): {0x18EB: lambda t: divisor_for(_clocked(t).rate_hz)},
+    ("Trig", "Bool"): {0x190F: lambda t: _task(t).retriggerable},
     ("Watchdog", "Bool"): {0x21A8: lambda t: t.daq.watchdog_expired(_task(t).name)},
     ("Watchdog", "Double"): {0x21A9: lambda t: _task(t).watchdog_timeout_s},
 }
 
 SETTERS: dict[tuple[str, str], dict[int, Setter]] = {
+    ("Trig", "Bool"): {0x190F: lambda t, v: t.daq.set_retriggerable(_task(t).name, v)},
+    ("Write", "Int32"): {0x1453: lambda t, v: _set_regen_mode(t, v)},
     ("Buffer", "UInt32"): {0x186C: _set_buffer},
     ("Chan", "Double"): {0x1176: _set_duty, 0x1178: _set_frequency},
+    ("Chan", "String"): {
+        0x18C7: _EDGES_TERM[1],
+        0x18A2: _FREQ_TERM[1],
+        0x18A4: _PERIOD_TERM[1],
+        0x18AA: _WIDTH_TERM[1],
+        0x2F04: _PULSE_TERM[1],
+    },
 }
 
 

@@ -19,11 +19,19 @@ from typing import Any
 import numpy as np
 from nidaqmx._stubs import nidaqmx_pb2 as pb
 from nidaqmx._stubs import nidaqmx_pb2_grpc as pb_grpc
-from nidaqmx.constants import FillMode, TaskMode
+from nidaqmx.constants import EveryNSamplesEventType, FillMode, TaskMode, UsageTypeCI
 from nidaqmx.error_codes import DAQmxErrors
 from session_pb2 import Session
 
-from sim_backends.nidaqmx_grpc import attributes
+from sim_backends.nidaqmx_grpc import (
+    attributes,
+    counter_inputs,
+    digital,
+    events,
+    raw_codes,
+    refusals,
+    waveforms,
+)
 from sim_backends.nidaqmx_grpc.errors import DaqmxStatus, error_string, not_modelled
 from sim_backends.nidaqmx_grpc.simulated_daq import SimulatedDaq
 
@@ -50,7 +58,9 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
 
     # -- tasks --------------------------------------------------------------------------
     def CreateTask(self, request, context):
-        name, new = self.daq.create_task(request.session_name, int(request.initialization_behavior))
+        name, new = self.daq.create_task(
+            request.session_name, int(request.initialization_behavior), owner=context.peer()
+        )
         return pb.CreateTaskResponse(task=Session(name=name), new_session_initialized=new)
 
     def CreateWatchdogTimerTaskEx(self, request, context):
@@ -59,6 +69,7 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
             request.session_name,
             request.timeout,
             int(request.initialization_behavior),
+            owner=context.peer(),
         )
         return pb.CreateWatchdogTimerTaskExResponse(
             task=Session(name=name), new_session_initialized=new
@@ -73,8 +84,9 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
         return pb.StartTaskResponse()
 
     def StopTask(self, request, context):
-        self.daq.stop(_task_name(request))
-        return pb.StopTaskResponse()
+        # a warning travels in-band, as the real server returns DAQmx's status; nidaqmx
+        # 1.7's gRPC interpreter does not look at it (docs/nidaqmx-sim.md)
+        return pb.StopTaskResponse(status=self.daq.stop(_task_name(request)))
 
     def TaskControl(self, request, context):
         action = TaskMode(_enum(request, "action"))
@@ -100,6 +112,10 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
                 raise DaqmxStatus(DAQmxErrors.WAIT_UNTIL_DONE_DOES_NOT_INDICATE_DONE)
             time.sleep(0.005)
         return pb.WaitUntilTaskDoneResponse()
+
+    def SelfTestDevice(self, request, context):
+        self.daq.self_test(request.device_name)
+        return pb.SelfTestDeviceResponse()
 
     def ResetDevice(self, request, context):
         self.daq.reset_device(request.device_name)
@@ -144,6 +160,132 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
         )
         return pb.CreateCOPulseChanFreqResponse()
 
+    def CreateCOPulseChanTime(self, request, context):
+        self.daq.add_co_pulse_time_channel(
+            _task_name(request),
+            request.counter,
+            request.name_to_assign_to_channel,
+            _enum(request, "units"),
+            _enum(request, "idle_state"),
+            request.initial_delay,
+            request.low_time,
+            request.high_time,
+        )
+        return pb.CreateCOPulseChanTimeResponse()
+
+    def CreateCOPulseChanTicks(self, request, context):
+        self.daq.add_co_pulse_ticks_channel(
+            _task_name(request),
+            request.counter,
+            request.name_to_assign_to_channel,
+            request.source_terminal,
+            _enum(request, "idle_state"),
+            int(request.initial_delay),
+            int(request.low_ticks),
+            int(request.high_ticks),
+        )
+        return pb.CreateCOPulseChanTicksResponse()
+
+    def CreateCICountEdgesChan(self, request, context):
+        self.daq.add_ci_channel(
+            _task_name(request),
+            request.counter,
+            request.name_to_assign_to_channel,
+            UsageTypeCI.COUNT_EDGES,
+            edge=_enum(request, "edge"),
+            initial_count=int(request.initial_count),
+            direction=_enum(request, "count_direction"),
+        )
+        return pb.CreateCICountEdgesChanResponse()
+
+    def _ci_measurement(self, request, measurement: UsageTypeCI, **extra) -> None:
+        self.daq.add_ci_channel(
+            _task_name(request),
+            request.counter,
+            request.name_to_assign_to_channel,
+            measurement,
+            units=_enum(request, "units"),
+            custom_scale=getattr(request, "custom_scale_name", ""),
+            **extra,
+        )
+
+    def CreateCIFreqChan(self, request, context):
+        self._ci_measurement(
+            request,
+            UsageTypeCI.FREQUENCY,
+            edge=_enum(request, "edge"),
+            method=_enum(request, "meas_method"),
+        )
+        return pb.CreateCIFreqChanResponse()
+
+    def CreateCIPeriodChan(self, request, context):
+        self._ci_measurement(
+            request,
+            UsageTypeCI.PERIOD,
+            edge=_enum(request, "edge"),
+            method=_enum(request, "meas_method"),
+        )
+        return pb.CreateCIPeriodChanResponse()
+
+    def CreateCIPulseWidthChan(self, request, context):
+        self._ci_measurement(
+            request, UsageTypeCI.PULSE_WIDTH_DIGITAL, edge=_enum(request, "starting_edge")
+        )
+        return pb.CreateCIPulseWidthChanResponse()
+
+    def CreateCIPulseChanFreq(self, request, context):
+        self.daq.add_ci_channel(
+            _task_name(request),
+            request.counter,
+            request.name_to_assign_to_channel,
+            UsageTypeCI.PULSE_FREQ,
+        )
+        return pb.CreateCIPulseChanFreqResponse()
+
+    def CreateDOChan(self, request, context):
+        self.daq.add_digital_channels(
+            _task_name(request),
+            request.lines,
+            request.name_to_assign_to_lines,
+            _enum(request, "line_grouping"),
+            output=True,
+        )
+        return pb.CreateDOChanResponse()
+
+    def CreateDIChan(self, request, context):
+        self.daq.add_digital_channels(
+            _task_name(request),
+            request.lines,
+            request.name_to_assign_to_lines,
+            _enum(request, "line_grouping"),
+            output=False,
+        )
+        return pb.CreateDIChanResponse()
+
+    # refused on purpose, with NI's error for it (refusals.py)
+    def CreateAICurrentChan(self, request, context):
+        raise refusals.measurement_the_device_lacks(
+            self.daq.device, request.physical_channel, "ai", "current"
+        )
+
+    def CreateAIAccelChan(self, request, context):
+        raise refusals.measurement_the_device_lacks(
+            self.daq.device, request.physical_channel, "ai", "IEPE acceleration"
+        )
+
+    def CreateAOCurrentChan(self, request, context):
+        raise refusals.measurement_the_device_lacks(
+            self.daq.device, request.physical_channel, "ao", "current"
+        )
+
+    def ConfigureLogging(self, request, context):
+        self.daq.task(_task_name(request))
+        raise refusals.tdms_logging()
+
+    def StartNewFile(self, request, context):
+        self.daq.task(_task_name(request))
+        raise refusals.tdms_logging()
+
     def CfgSampClkTiming(self, request, context):
         self.daq.cfg_samp_clk_timing(
             _task_name(request),
@@ -164,6 +306,36 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
         self.daq.set_input_buffer(_task_name(request), int(request.num_samps_per_chan))
         return pb.CfgInputBufferResponse()
 
+    # -- triggers -----------------------------------------------------------------------
+    def CfgDigEdgeStartTrig(self, request, context):
+        self.daq.cfg_start_trigger(
+            _task_name(request), request.trigger_source, _enum(request, "trigger_edge")
+        )
+        return pb.CfgDigEdgeStartTrigResponse()
+
+    def CfgDigEdgeRefTrig(self, request, context):
+        self.daq.cfg_reference_trigger(
+            _task_name(request),
+            request.trigger_source,
+            _enum(request, "trigger_edge"),
+            int(request.pretrigger_samples),
+        )
+        return pb.CfgDigEdgeRefTrigResponse()
+
+    def DisableStartTrig(self, request, context):
+        self.daq.disable_trigger(_task_name(request), "start")
+        return pb.DisableStartTrigResponse()
+
+    def DisableRefTrig(self, request, context):
+        self.daq.disable_trigger(_task_name(request), "reference")
+        return pb.DisableRefTrigResponse()
+
+    def CfgAnlgEdgeStartTrig(self, request, context):
+        raise not_modelled("analog edge triggers (digital edges on PFI lines are modelled)")
+
+    def CfgAnlgEdgeRefTrig(self, request, context):
+        raise not_modelled("analog edge triggers (digital edges on PFI lines are modelled)")
+
     # -- reading and writing ------------------------------------------------------------
     def ReadAnalogF64(self, request, context):
         data, n = self.daq.read_analog(
@@ -175,6 +347,97 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
         if _enum(request, "fill_mode") == FillMode.GROUP_BY_SCAN_NUMBER.value:
             data = data.T
         return encode_read_analog_f64_response(data, n)
+
+    def ReadAnalogWaveforms(self, request, context):
+        name = _task_name(request)
+        data, n, first = self.daq.read_analog_from(
+            name, int(request.num_samps_per_chan), request.timeout, float("inf")
+        )
+        task = self.daq.task(name)
+        acquisition = task.acquisition
+        timing = task.timing
+        messages = waveforms.analog_waveforms(
+            data,
+            [c.virtual_name for c in task.channels],
+            _enum(request, "waveform_attribute_mode"),
+            started_at_utc=getattr(acquisition, "started_at_utc", None),
+            first_sample=first,
+            rate_hz=None if timing is None else timing.rate_hz,
+        )
+        return pb.ReadAnalogWaveformsResponse(waveforms=messages, samps_per_chan_read=n)
+
+    def _read_codes(self, request, array_size: int) -> tuple[np.ndarray, int]:
+        name = _task_name(request)
+        data, n = self.daq.read_analog(
+            name, int(request.num_samps_per_chan), request.timeout, array_size
+        )
+        half_ranges = [c.half_range_v for c in self.daq.task(name).channels]
+        return raw_codes.codes_from_volts(data, half_ranges), n
+
+    def ReadBinaryI16(self, request, context):
+        codes, n = self._read_codes(request, int(request.array_size_in_samps))
+        if _enum(request, "fill_mode") == FillMode.GROUP_BY_SCAN_NUMBER.value:
+            codes = codes.T
+        return pb.ReadBinaryI16Response(read_array=codes.ravel().tolist(), samps_per_chan_read=n)
+
+    def ReadRaw(self, request, context):
+        bytes_per_sample = raw_codes.RAW_SAMPLE_BITS // 8
+        channels = len(self.daq.task(_task_name(request)).channels)
+        room = int(request.array_size_in_bytes) // bytes_per_sample
+        codes, n = self._read_codes(request, room)
+        # raw data comes in the device's order: one scan (every channel) after another
+        return pb.ReadRawResponse(
+            read_array=np.ascontiguousarray(codes.T, dtype="<i2").tobytes(),
+            samps_read=n * channels,
+            num_bytes_per_samp=bytes_per_sample,
+        )
+
+    def _read_counter(self, request, samples: int) -> np.ndarray:
+        return counter_inputs.read(self.daq, _task_name(request), samples, request.timeout)
+
+    def ReadCounterF64Ex(self, request, context):
+        values = self._read_counter(request, int(request.num_samps_per_chan))[0]
+        if _enum(request, "fill_mode") == FillMode.GROUP_BY_SCAN_NUMBER.value:
+            values = values.T
+        return pb.ReadCounterF64ExResponse(
+            read_array=values.ravel().tolist(), samps_per_chan_read=values.shape[-1]
+        )
+
+    def ReadCounterF64(self, request, context):
+        values = self._read_counter(request, int(request.num_samps_per_chan))[0]
+        return pb.ReadCounterF64Response(
+            read_array=values.ravel().tolist(), samps_per_chan_read=values.shape[-1]
+        )
+
+    def ReadCounterScalarF64(self, request, context):
+        return pb.ReadCounterScalarF64Response(value=float(self._read_counter(request, 1)[0, 0, 0]))
+
+    def ReadCounterScalarU32(self, request, context):
+        return pb.ReadCounterScalarU32Response(value=int(self._read_counter(request, 1)[0, 0, 0]))
+
+    def ReadCtrFreq(self, request, context):
+        first, second = self._read_counter(request, int(request.num_samps_per_chan))
+        return pb.ReadCtrFreqResponse(
+            read_array_frequency=first.ravel().tolist(),
+            read_array_duty_cycle=second.ravel().tolist(),
+            samps_per_chan_read=first.shape[-1],
+        )
+
+    def ReadCtrTime(self, request, context):
+        first, second = self._read_counter(request, int(request.num_samps_per_chan))
+        return pb.ReadCtrTimeResponse(
+            read_array_high_time=first.ravel().tolist(),
+            read_array_low_time=second.ravel().tolist(),
+            samps_per_chan_read=first.shape[-1],
+        )
+
+    def ReadCtrTicks(self, request, context):
+        first, second = self._read_counter(request, int(request.num_samps_per_chan))
+        return pb.ReadCtrTicksResponse(
+            read_array_high_ticks=first.astype(int).ravel().tolist(),
+            read_array_low_ticks=second.astype(int).ravel().tolist(),
+            samps_per_chan_read=first.shape[-1],
+        )
 
     def WriteCtrFreqScalar(self, request, context):
         self.daq.write_counter(
@@ -190,16 +453,160 @@ class SimulatedDaqService(pb_grpc.NiDAQmxServicer):
         return pb.WriteCtrFreqResponse(num_samps_per_chan_written=1)
 
     def WriteAnalogF64(self, request, context):
-        if request.num_samps_per_chan != 1:
-            raise not_modelled("buffered analog output (more than one sample per write)")
-        written = self.daq.write_analog_output(
-            _task_name(request), list(request.write_array), request.auto_start
-        )
+        name = _task_name(request)
+        data = np.asarray(request.write_array, dtype=float)
+        channels = len(self.daq.task(name).channels) or 1
+        n = int(request.num_samps_per_chan)
+        if _enum(request, "data_layout") == FillMode.GROUP_BY_SCAN_NUMBER.value:
+            data = data.reshape(n, channels).T
+        written = self.daq.write_analog_output(name, data.reshape(channels, n), request.auto_start)
         return pb.WriteAnalogF64Response(samps_per_chan_written=written)
 
     def WriteAnalogScalarF64(self, request, context):
         self.daq.write_analog_output(_task_name(request), [request.value], request.auto_start)
         return pb.WriteAnalogScalarF64Response()
+
+    # -- events -------------------------------------------------------------------------
+    def RegisterEveryNSamplesEvent(self, request, context):
+        name, n = _task_name(request), int(request.n_samples)
+        event_type = _enum(request, "every_n_samples_event_type")
+        events.register_every_n_samples(self.daq, name, event_type, n)
+        transferred = event_type == EveryNSamplesEventType.TRANSFERRED_FROM_BUFFER.value
+        event = events.EVERY_N_TRANSFERRED if transferred else events.EVERY_N_ACQUIRED
+        stream = events.every_n_transferred_stream if transferred else events.every_n_samples_stream
+        try:
+            for samples in stream(self.daq, name, n, context):
+                yield pb.RegisterEveryNSamplesEventResponse(
+                    every_n_samples_event_type_raw=event_type, n_samples=samples
+                )
+        finally:  # a client that cancels without unregistering may register again
+            events.unregister(self.daq, name, event)
+
+    def UnregisterEveryNSamplesEvent(self, request, context):
+        transferred = (
+            _enum(request, "every_n_samples_event_type")
+            == EveryNSamplesEventType.TRANSFERRED_FROM_BUFFER.value
+        )
+        event = events.EVERY_N_TRANSFERRED if transferred else events.EVERY_N_ACQUIRED
+        events.unregister(self.daq, _task_name(request), event)
+        return pb.UnregisterEveryNSamplesEventResponse()
+
+    def RegisterDoneEvent(self, request, context):
+        name = _task_name(request)
+        events.register_done(self.daq, name)
+        try:
+            for status in events.done_stream(self.daq, name, context):
+                yield pb.RegisterDoneEventResponse(status=status)
+        finally:
+            events.unregister(self.daq, name, events.DONE)
+
+    def UnregisterDoneEvent(self, request, context):
+        events.unregister(self.daq, _task_name(request), events.DONE)
+        return pb.UnregisterDoneEventResponse()
+
+    # -- digital I/O --------------------------------------------------------------------
+    # Data come grouped by channel (the layout nidaqmx always uses): a channel's samples
+    # one after another, and for ReadDigitalLines each sample as one byte per line.
+    def _channel_lines(self, request) -> list[int]:
+        return [len(c.lines) for c in self.daq.task(_task_name(request)).channels]
+
+    def _is_clocked(self, request) -> bool:
+        return self.daq.task(_task_name(request)).timing is not None
+
+    def WriteDigitalLines(self, request, context):
+        n = int(request.num_samps_per_chan)
+        counts = self._channel_lines(request)
+        flat = np.frombuffer(bytes(request.write_array), dtype=np.uint8) != 0
+        if self._is_clocked(request):
+            if any(count != 1 for count in counts):
+                raise not_modelled("clocked line writes to channels of several lines (use U32)")
+            written = self.daq.write_digital_samples(
+                _task_name(request), flat.reshape(len(counts), n), request.auto_start
+            )
+            return pb.WriteDigitalLinesResponse(samps_per_chan_written=written)
+        levels, start = [], 0
+        for count in counts:
+            levels.append(list(flat[start : start + count]))
+            start += count
+        written = self.daq.write_digital(_task_name(request), levels, request.auto_start)
+        return pb.WriteDigitalLinesResponse(samps_per_chan_written=written)
+
+    def _write_integers(self, request, values: list[int]) -> int:
+        counts = self._channel_lines(request)
+        n = len(values) // len(counts)
+        if self._is_clocked(request):
+            per_channel = np.asarray(values, dtype=np.int64).reshape(len(counts), n)
+            rows = [
+                [(per_channel[c] >> bit) & 1 for bit in range(count)]
+                for c, count in enumerate(counts)
+            ]
+            levels = np.array([row for channel in rows for row in channel], dtype=float)
+            return self.daq.write_digital_samples(_task_name(request), levels, request.auto_start)
+        levels = [digital.unpack(int(v), c) for v, c in zip(values, counts, strict=True)]
+        return self.daq.write_digital(_task_name(request), levels, request.auto_start)
+
+    def WriteDigitalU32(self, request, context):
+        written = self._write_integers(request, list(request.write_array))
+        return pb.WriteDigitalU32Response(samps_per_chan_written=written)
+
+    def WriteDigitalU8(self, request, context):
+        written = self._write_integers(request, list(bytes(request.write_array)))
+        return pb.WriteDigitalU8Response(samps_per_chan_written=written)
+
+    def WriteDigitalScalarU32(self, request, context):
+        self._write_integers(request, [request.value])
+        return pb.WriteDigitalScalarU32Response()
+
+    def _clocked_levels(self, request) -> list[np.ndarray]:
+        """A clocked DI read: per channel, (lines, n) levels of 0/1."""
+        name = _task_name(request)
+        data, _ = self.daq.read_analog(
+            name, int(request.num_samps_per_chan), request.timeout, float("inf")
+        )
+        out, start = [], 0
+        for count in self._channel_lines(request):
+            out.append(data[start : start + count].astype(np.uint8))
+            start += count
+        return out
+
+    def ReadDigitalLines(self, request, context):
+        if self._is_clocked(request):
+            channels = self._clocked_levels(request)
+            flat = b"".join(np.ascontiguousarray(c.T).tobytes() for c in channels)
+            return pb.ReadDigitalLinesResponse(
+                read_array=flat,
+                samps_per_chan_read=channels[0].shape[1],
+                num_bytes_per_samp=max(c.shape[0] for c in channels),
+            )
+        levels = self.daq.read_digital(_task_name(request))
+        flat = bytes(int(level) for channel in levels for level in channel)
+        return pb.ReadDigitalLinesResponse(
+            read_array=flat, samps_per_chan_read=1, num_bytes_per_samp=max(map(len, levels))
+        )
+
+    def _integers(self, request) -> tuple[list[int], int]:
+        if self._is_clocked(request):
+            channels = self._clocked_levels(request)
+            weights = [1 << np.arange(c.shape[0], dtype=np.int64)[:, None] for c in channels]
+            values = [
+                int(v) for c, w in zip(channels, weights, strict=True) for v in (c * w).sum(0)
+            ]
+            return values, channels[0].shape[1]
+        return [digital.pack(c) for c in self.daq.read_digital(_task_name(request))], 1
+
+    def ReadDigitalU32(self, request, context):
+        values, n = self._integers(request)
+        return pb.ReadDigitalU32Response(read_array=values, samps_per_chan_read=n)
+
+    def ReadDigitalU8(self, request, context):
+        values, n = self._integers(request)
+        return pb.ReadDigitalU8Response(
+            read_array=bytes(v & 0xFF for v in values), samps_per_chan_read=n
+        )
+
+    def ReadDigitalScalarU32(self, request, context):
+        channels = self.daq.read_digital(_task_name(request))
+        return pb.ReadDigitalScalarU32Response(value=digital.pack(channels[0]))
 
     # -- watchdog -----------------------------------------------------------------------
     def CfgWatchdogCOExpirStates(self, request, context):

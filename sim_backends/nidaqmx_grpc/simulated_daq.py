@@ -1,10 +1,11 @@
 """The simulated USB-6361 itself: its tasks, their states, and the world on its terminals.
 
 What a real device checks is refused with the real DAQmx code: channel and timing checks
-in channels.py, and here task state (a resource two running tasks want: -50103; a write
-after the watchdog expired: -200678). What the simulation does not model is refused with
-`not_modelled` instead of being guessed. No gRPC here: the servicer (service.py) calls in
-from its worker threads, and one lock serialises access to the one world.
+in channels.py, and here (with the daq_*.py mixins) task state: a resource two running
+tasks want, -50103; a write after the watchdog expired, -200678. What the simulation does
+not model is refused with `not_modelled` instead of being guessed. No gRPC here: the
+servicer (service.py) calls in from its worker threads, and one lock serialises access to
+the one world.
 
 The compressor line is derived, never stored: `_compressor_line_duty` works out what the
 wired counter's output does now (generating, idling at its idle state, forced by an
@@ -21,36 +22,40 @@ import time
 from collections.abc import Sequence
 
 import numpy as np
-from nidaqmx.constants import (
-    AcquisitionType,
-    Level,
-    WatchdogCOExpirState,
-    WDTTaskAction,
-)
-from nidaqmx.error_codes import DAQmxErrors
+from nidaqmx.constants import AcquisitionType, Level
+from nidaqmx.error_codes import DAQmxErrors, DAQmxWarnings
 
-from sim_backends.nidaqmx_grpc import channels  # module: never shadow it with a local
+# `channels` is a module: never shadow it with a local
+from sim_backends.nidaqmx_grpc import channels, digital, triggers
 from sim_backends.nidaqmx_grpc.acquisition import (
     AiAcquisition,
-    decimation_for,
     default_buffer_samples,
     world_pieces,
 )
+from sim_backends.nidaqmx_grpc.daq_counters import CounterMixin
+from sim_backends.nidaqmx_grpc.daq_digital import DIO_MAX_RATE_HZ, LINE_SIGNAL, DigitalMixin
+from sim_backends.nidaqmx_grpc.daq_triggers import TriggerMixin
+from sim_backends.nidaqmx_grpc.daq_watchdog import WatchdogMixin
 from sim_backends.nidaqmx_grpc.device import SimulatedUsb6361
 from sim_backends.nidaqmx_grpc.errors import DaqmxStatus, not_modelled
-from sim_backends.nidaqmx_grpc.tasks import (
-    CoChannel,
-    SimTask,
-    Timing,
-)
+from sim_backends.nidaqmx_grpc.generation import AoGeneration
+from sim_backends.nidaqmx_grpc.on_demand import MAX_CATCH_UP_S, OnDemandAi
+from sim_backends.nidaqmx_grpc.pulse_trains import PulseTrains
+from sim_backends.nidaqmx_grpc.sample_clock import SampleClock
+from sim_backends.nidaqmx_grpc.tasks import CoChannel, SimTask, Timing
 from sim_backends.nidaqmx_grpc.wiring import DEFAULT_WIRING, Wiring
 from sim_backends.world import SimWorld
 
 PACES = ("fast", "realtime")
+AO_SIGNAL = "ao:"  # an AI channel's "signal" when it is jumpered to an AO channel
+DEVICE_SIGNALS = (AO_SIGNAL, LINE_SIGNAL)  # made by the device, not by the world
 _POLL_S = 0.02  # longest single sleep of a waiting realtime read: stays responsive to stop
 
 
-class SimulatedDaq:
+class SimulatedDaq(TriggerMixin, CounterMixin, DigitalMixin, WatchdogMixin):
+    """The device. Its triggers, counters, digital lines and watchdog live in the mixins
+    of daq_triggers.py, daq_counters.py, daq_digital.py and daq_watchdog.py."""
+
     def __init__(
         self,
         world: SimWorld,
@@ -72,10 +77,17 @@ class SimulatedDaq:
         self.ao_voltages: dict[str, float] = {}
         self.duty_history: list[tuple[float, float]] = []  # (world time s, duty on the line)
         self._line_duty: float | None = None
+        # realtime: the wall time at which the world stood at a given sample (on-demand AI)
+        self._wall_anchor = (time.monotonic(), world.sample_index)
+        self._created_s = time.monotonic()
+        self.trains = PulseTrains()  # what the counter outputs generated (pulse_trains.py)
+        self.digital_levels: dict[str, bool] = {}  # DO line -> the level it drives
         self._update_line()
 
     # -- task lifecycle -----------------------------------------------------------------
-    def create_task(self, session_name: str, initialization_behavior: int) -> tuple[str, bool]:
+    def create_task(
+        self, session_name: str, initialization_behavior: int, owner: str = ""
+    ) -> tuple[str, bool]:
         """(task name, whether a new task was created) -- AUTO attaches to an existing name."""
         with self.lock:
             if session_name in self.tasks:
@@ -87,30 +99,8 @@ class SimulatedDaq:
             if initialization_behavior == 2:  # ATTACH_TO_SERVER_SESSION
                 raise DaqmxStatus(DAQmxErrors.INVALID_TASK, f"No task named {session_name!r}.")
             name = session_name or f"_unnamedTask<{next(self._unnamed)}>"
-            self.tasks[name] = SimTask(name)
+            self.tasks[name] = SimTask(name, owner=owner)
             return name, True
-
-    def create_watchdog_task(
-        self, device_name: str, session_name: str, timeout_s: float, behavior: int
-    ) -> tuple[str, bool]:
-        with self.lock:
-            if device_name != self.device.name:
-                raise DaqmxStatus(
-                    DAQmxErrors.INVALID_DEVICE_ID, f"Device {device_name!r} is not present."
-                )
-            if not self.device.watchdog_supported:
-                raise DaqmxStatus(DAQmxErrors.WATCHDOG_TIMER_NOT_SUPPORTED)
-            if not (timeout_s == -1 or timeout_s > 0):
-                raise DaqmxStatus(
-                    DAQmxErrors.WATCHDOG_TIMEOUT_OUT_OF_RANGE_AND_NOT_SPECIAL_VAL,
-                    f"Watchdog timeout {timeout_s} s.",
-                )
-            name, new = self.create_task(session_name, behavior)
-            task = self.tasks[name]
-            if new:
-                task.kind = "watchdog"
-                task.watchdog_timeout_s = timeout_s
-            return name, new
 
     def task(self, name: str) -> SimTask:
         task = self.tasks.get(name)
@@ -125,6 +115,14 @@ class SimulatedDaq:
                 self._stop(task)
             del self.tasks[name]
             self._update_line()
+
+    def clear_tasks_of(self, owner: str) -> list[str]:
+        """A client went away (leases.py): clear what it created, as if it had."""
+        with self.lock:
+            names = [name for name, task in self.tasks.items() if task.owner == owner]
+            for name in names:
+                self.clear_task(name)
+            return names
 
     # -- channels -----------------------------------------------------------------------
     def _claim_kind(self, task: SimTask, kind: str) -> None:
@@ -156,6 +154,13 @@ class SimulatedDaq:
         """Arguments as CreateCOPulseChanFreq (channels.co_pulse_frequency_channels)."""
         self._add(task_name, "co", channels.co_pulse_frequency_channels, *args)
 
+    def _add_counter(self, task_name: str, kind: str, make, *args, **kwargs) -> None:
+        with self.lock:
+            task = self.task(task_name)
+            new = make(self.device, *args, **kwargs)
+            self._claim_kind(task, kind)
+            task.channels.extend(new)
+
     # -- timing -------------------------------------------------------------------------
     def cfg_samp_clk_timing(
         self, task_name: str, rate_hz: float, source: str, sample_mode: int, samps_per_chan: int
@@ -163,22 +168,33 @@ class SimulatedDaq:
         with self.lock:
             task = self.task(task_name)
             mode = channels.enum_value(AcquisitionType, sample_mode, "sample mode")
-            if task.kind != "ai":
+            if task.kind not in ("ai", "ao", "di", "do"):
                 raise not_modelled(f"a sample clock on a {task.kind or 'empty'} task")
+            if task.kind in ("di", "do"):
+                digital.check_timed_lines(
+                    self.device, [ln for c in task.channels for ln in c.lines]
+                )
             if source:
                 raise not_modelled(f"an external sample clock source ({source!r})")
             if mode == AcquisitionType.HW_TIMED_SINGLE_POINT:
                 raise not_modelled("hardware-timed single-point acquisition")
-            if not rate_hz > 0:
-                raise channels.invalid(f"Sample rate {rate_hz} S/s must be positive.")
-            task.timing = Timing(rate_hz, mode, samps_per_chan)
+            # DAQmx keeps only the rate the timebase can make; it reads back coerced
+            task.timing = Timing(channels.coerced_rate(rate_hz), mode, samps_per_chan)
             self._check_ai_rate(task)
 
     def _check_ai_rate(self, task: SimTask) -> None:
-        if task.timing is not None and task.timing.rate_hz is not None and task.channels:
-            channels.check_ai_rate(
-                self.world.sample_rate_hz, task.timing.rate_hz, len(task.channels)
-            )
+        if task.timing is None or task.timing.rate_hz is None or not task.channels:
+            return
+        if task.kind == "ao":
+            channels.check_ao_rate(task.timing.rate_hz)
+        elif task.kind in ("di", "do"):
+            if task.timing.rate_hz > DIO_MAX_RATE_HZ:
+                raise DaqmxStatus(
+                    DAQmxErrors.SAMP_RATE_TOO_HIGH,
+                    f"{task.timing.rate_hz:g} S/s; port0 is clocked at most 10 MS/s.",
+                )
+        else:
+            channels.check_ai_rate(task.timing.rate_hz, len(task.channels))
 
     def cfg_implicit_timing(self, task_name: str, sample_mode: int, samps_per_chan: int) -> None:
         with self.lock:
@@ -186,8 +202,10 @@ class SimulatedDaq:
             mode = channels.enum_value(AcquisitionType, sample_mode, "sample mode")
             if task.kind != "co":
                 raise not_modelled(f"implicit timing on a {task.kind or 'empty'} task")
-            if mode != AcquisitionType.CONTINUOUS:
-                raise not_modelled("finite pulse trains (only continuous PWM is modelled)")
+            if mode not in (AcquisitionType.CONTINUOUS, AcquisitionType.FINITE):
+                raise not_modelled(f"{mode.name} pulse generation")
+            if mode == AcquisitionType.FINITE and samps_per_chan < 1:
+                raise channels.invalid(f"A finite pulse train of {samps_per_chan} pulses.")
             task.timing = Timing(None, mode, samps_per_chan)
 
     def set_input_buffer(self, task_name: str, samples: int) -> None:
@@ -201,10 +219,14 @@ class SimulatedDaq:
     def _resources(self, task: SimTask) -> list[str]:
         if task.kind == "ai":
             return [f"{self.device.name}/ai (the AI timing engine)"]
-        if task.kind == "co":
+        if task.kind in ("co", "ci"):
             return [c.counter for c in task.channels]
         if task.kind == "ao":
             return [c.physical_channel for c in task.channels]
+        if task.kind == "do":
+            return [line for c in task.channels for line in c.lines]
+        if task.kind == "di":
+            return []  # inputs reserve nothing: any number of tasks may read a line
         return [f"{self.device.name} watchdog timer"]
 
     def start(self, task_name: str) -> None:
@@ -219,30 +241,40 @@ class SimulatedDaq:
         with self.lock:
             self._check_startable(self.task(task_name))
 
+    def _check_device(self, device_name: str) -> None:
+        if device_name != self.device.name:
+            raise DaqmxStatus(
+                DAQmxErrors.INVALID_DEVICE_ID, f"Device {device_name!r} is not present."
+            )
+
+    def self_test(self, device_name: str) -> None:
+        """SelfTestDevice: a simulated device has nothing to fail; it checks the name."""
+        self._check_device(device_name)
+
     def reset_device(self, device_name: str) -> None:
         """ResetDevice: every task on the device is aborted (they stay valid but stopped)."""
         with self.lock:
-            if device_name != self.device.name:
-                raise DaqmxStatus(
-                    DAQmxErrors.INVALID_DEVICE_ID, f"Device {device_name!r} is not present."
-                )
+            self._check_device(device_name)
             for task in self.tasks.values():
                 if task.running:
                     self._stop(task)
                 task.watchdog_expired = False
+            self.digital_levels.clear()  # a reset returns the lines to inputs
             self._update_line()
 
     def _check_startable(self, task: SimTask) -> None:
         if task.kind != "watchdog" and not task.channels:
             raise DaqmxStatus(DAQmxErrors.CAN_NOT_PERFORM_OP_WHEN_NO_CHANS_IN_TASK)
         if task.kind == "ai":
-            if task.timing is None:
-                raise not_modelled("software-timed (on-demand) analog input")
             self._check_ai_rate(task)
-        if task.kind == "co" and task.timing is None:
-            raise not_modelled("a single pulse (no cfg_implicit_timing)")
-        if task.kind == "ao" and task.timing is not None:
-            raise not_modelled("buffered (sample-clocked) analog output")
+        if task.kind == "ci" and task.timing is not None:
+            raise not_modelled("buffered (sample-clocked or implicit) counter input")
+        if task.kind in ("ao", "do") and task.timing is not None:
+            self._check_ai_rate(task)
+            if task.output_buffer is None:
+                raise DaqmxStatus(DAQmxErrors.OUTPUT_BUFFER_EMPTY)
+        if task.kind == "di" and task.timing is not None:
+            self._check_ai_rate(task)
 
     def _start(self, task: SimTask) -> None:
         self._check_startable(task)
@@ -255,17 +287,59 @@ class SimulatedDaq:
                 )
         for resource in self._resources(task):
             self._reserved[resource] = task.name
-        if task.kind == "ai":
-            task.acquisition = self._new_acquisition(task)
+        if task.start_trigger is not None and task.kind in ("ai", "ao"):
+            task.armed = True  # its clock starts at the trigger's edge
+        else:
+            self._start_clock(task)
         if task.kind == "watchdog":
             task.watchdog_expired = False
             self._reset_watchdog(task)
         self._sync_running_ai()
         task.running = True
+        task.started_s = self.device_time_s()
         self._update_line()
 
-    def _new_acquisition(self, task: SimTask) -> AiAcquisition:
+    def _start_clock(self, task: SimTask) -> None:
+        """The task's sample clock starts now: at StartTask, or at its start trigger."""
+        task.armed = False
+        if task.kind == "ai":
+            task.acquisition = self._new_acquisition(task)
+            if task.reference_trigger is not None and isinstance(task.acquisition, AiAcquisition):
+                task.acquisition.overwrite = True
+                task.awaiting_reference = True
+            # whatever waits for the AI start trigger starts with it, on the same edge
+            for other in self.tasks.values():
+                if other.armed and other.start_trigger is not None:
+                    if other.start_trigger.source == triggers.ai_start_trigger(self.device):
+                        self._start_clock(other)
+        if task.kind in ("ao", "do") and task.timing is not None:
+            task.generation = self._new_generation(task)
+        if task.kind == "di" and task.timing is not None:
+            task.acquisition = self._new_line_acquisition(task)
+
+    def _new_generation(self, task: SimTask) -> AoGeneration:
         timing = task.timing
+        assert timing is not None and timing.rate_hz is not None and task.output_buffer is not None
+        finite = timing.samps_per_chan if timing.sample_mode == AcquisitionType.FINITE else None
+        return AoGeneration(
+            task.output_buffer,
+            timing.rate_hz,
+            self.world.sample_rate_hz,
+            regenerate=task.ao_regenerate,
+            finite_samples=finite,
+            start_world_index=self.world.sample_index,
+            started_s=self.device_time_s(),
+        )
+
+    def _new_acquisition(self, task: SimTask) -> AiAcquisition | OnDemandAi:
+        timing = task.timing
+        if timing is None:  # no sample clock: each read converts on demand
+            return OnDemandAi(
+                self._advance_world,
+                [c.signal for c in task.channels],
+                [c.half_range_v for c in task.channels],
+                self.world_lag_samples,
+            )
         assert timing is not None and timing.rate_hz is not None
         finite = timing.samps_per_chan if timing.sample_mode == AcquisitionType.FINITE else None
         if task.input_buffer_samples is not None:
@@ -274,45 +348,119 @@ class SimulatedDaq:
             buffer = finite
         else:
             buffer = max(timing.samps_per_chan, default_buffer_samples(timing.rate_hz))
-        decimation = decimation_for(self.world.sample_rate_hz, timing.rate_hz)
-        assert decimation is not None  # _check_ai_rate refused the others
         return AiAcquisition(
             self._advance_world,
             self.world.overflow_due,
             [c.signal for c in task.channels],
             [c.half_range_v for c in task.channels],
-            timing.rate_hz,
-            decimation,
+            SampleClock.for_rate(timing.rate_hz, self.world.sample_rate_hz),
             buffer,
             finite,
             realtime=self.pace == "realtime",
         )
 
-    def stop(self, task_name: str) -> None:
+    def stop(self, task_name: str) -> int:
+        """StopTask; the status it returns: 200010 (STOPPED_BEFORE_DONE) for a finite task
+        stopped before its last sample or pulse, as DAQmx warns, else 0."""
         with self.lock:
             task = self.task(task_name)
+            status = 0
+            if task.running and self._stopped_early(task):
+                status = DAQmxWarnings.STOPPED_BEFORE_DONE.value
             if task.running:
                 self._stop(task)
+            return status
+
+    def _stopped_early(self, task: SimTask) -> bool:
+        """A finite acquisition, generation or pulse train that has not finished."""
+        finite = task.timing is not None and task.timing.sample_mode == AcquisitionType.FINITE
+        if task.armed or task.awaiting_reference:
+            return finite
+        if task.generation is not None and task.generation.finite_samples is not None:
+            return not task.generation.done(self.device_time_s())
+        acquisition = task.acquisition
+        if isinstance(acquisition, AiAcquisition) and acquisition.finite_samples is not None:
+            acquisition.sync()
+            return not acquisition.done
+        if task.kind == "co" and (finite or task.timing is None):
+            return not self._co_finished(task)
+        return False
 
     def _stop(self, task: SimTask) -> None:
         self._sync_running_ai()
         task.running = False
         task.acquisition = None
+        task.generation = None
+        task.armed = task.awaiting_reference = False
         task.watchdog_deadline_sample = None
         for resource in self._resources(task):
             if self._reserved.get(resource) == task.name:
                 del self._reserved[resource]
         self._update_line()
 
+    def finished_run(self, task: SimTask) -> object | None:
+        """The run (start to stop) of a task if it has finished by itself, else None: what a
+        done event reports once per run."""
+        if task.kind == "co" and task.running:
+            return (task.name, task.started_s) if self._co_finished(task, waited=True) else None
+        if task.kind in ("ao", "do") and task.running and task.generation is not None:
+            return task.generation if self._ao_finished(task, waited=True) else None
+        acquisition = task.acquisition
+        if task.kind == "ai" and isinstance(acquisition, AiAcquisition):
+            if acquisition.finite_samples is not None:
+                acquisition.complete_finite()
+                acquisition.sync()
+                return acquisition if acquisition.done else None
+        return None
+
     def is_done(self, task_name: str) -> bool:
         with self.lock:
             task = self.task(task_name)
+            if task.kind == "co" and task.running:
+                return self._co_finished(task, waited=True)
+            if task.kind in ("ao", "do") and task.running and task.generation is not None:
+                return self._ao_finished(task, waited=True)
             if task.kind == "ai" and task.acquisition is not None:
+                if isinstance(task.acquisition, AiAcquisition):
+                    task.acquisition.complete_finite()
                 task.acquisition.sync()
                 return task.acquisition.done
             return not task.running
 
+    def _ao_finished(self, task: SimTask, *, waited: bool = False) -> bool:
+        generation = task.generation
+        assert generation is not None
+        if waited and self.pace == "fast":
+            self.advance_world_to(self.world.time_s + generation.seconds_left(self.device_time_s()))
+        return generation.done(self.device_time_s())
+
+    def advance_world_to(self, time_s: float) -> None:
+        """Fast pace: move the world on (no signal recorded) up to a moment, at most
+        MAX_CATCH_UP_S ahead (a long train would otherwise cost its whole simulation)."""
+        if not math.isfinite(time_s):
+            return
+        seconds = min(time_s - self.world.time_s, MAX_CATCH_UP_S * 30)
+        samples = math.ceil(seconds * self.world.sample_rate_hz) if seconds > 0 else 0
+        for piece in world_pieces(samples):
+            self._advance_world(np.empty((0, piece)), ())
+        self._update_line()
+
     # -- the world ----------------------------------------------------------------------
+    def world_lag_samples(self) -> int:
+        """Realtime: world samples the world is behind the wall clock (at most
+        MAX_CATCH_UP_S of them); fast: 0, there is no wall clock to follow."""
+        if self.pace != "realtime":
+            return 0
+        now = time.monotonic()
+        anchor_s, anchor_index = self._wall_anchor
+        due = anchor_index + int((now - anchor_s) * self.world.sample_rate_hz)
+        lag = due - self.world.sample_index
+        limit = int(MAX_CATCH_UP_S * self.world.sample_rate_hz)
+        if lag > limit:  # a long pause: simulate its end only, and follow from there
+            self._wall_anchor = (now, self.world.sample_index + limit)
+            return limit
+        return max(0, lag)
+
     def _running_ai(self) -> AiAcquisition | None:
         for task in self.tasks.values():
             if task.running and task.acquisition is not None:
@@ -327,7 +475,11 @@ class SimulatedDaq:
             acquisition.sync()
 
     def _advance_world(self, out: np.ndarray, signals: Sequence[str]) -> None:
-        """World.advance, split where a watchdog expires inside the block."""
+        """World.advance, split where a watchdog expires inside the block; rows wired to an
+        AO channel (wiring.ao_loopbacks) are what that channel outputs."""
+        if any(s.startswith(DEVICE_SIGNALS) for s in signals):
+            self._advance_with_device_signals(out, signals)
+            return
         n = out.shape[1]
         deadline = self._watchdog_deadline()
         start = self.world.sample_index
@@ -342,6 +494,28 @@ class SimulatedDaq:
         for piece in world_pieces(n - done):
             self.world.advance(out[:, done : done + piece], signals)
             done += piece
+
+    def _advance_with_device_signals(self, out: np.ndarray, signals: Sequence[str]) -> None:
+        first = self.world.sample_index
+        world_rows = [i for i, s in enumerate(signals) if not s.startswith(DEVICE_SIGNALS)]
+        world_out = np.empty((len(world_rows), out.shape[1]))
+        self._advance_world(world_out, [signals[i] for i in world_rows])
+        out[world_rows] = world_out
+        for row, signal in enumerate(signals):
+            if signal.startswith(AO_SIGNAL):
+                out[row] = self.ao_output(signal[len(AO_SIGNAL) :], first, out.shape[1])
+            elif signal.startswith(LINE_SIGNAL):
+                out[row] = self.line_levels_at(signal[len(LINE_SIGNAL) :], first, out.shape[1])
+
+    def ao_output(self, physical: str, first_world_index: int, n: int) -> np.ndarray:
+        """What an AO channel drives at world samples first .. first + n - 1."""
+        for task in self.tasks.values():
+            generation = task.generation
+            if task.kind == "ao" and task.running and generation is not None:
+                for row, channel in enumerate(task.channels):
+                    if channel.physical_channel == physical:
+                        return generation.values_at(first_world_index, n)[row]
+        return np.full(n, self.ao_voltages.get(physical, 0.0))
 
     def _compressor_line_duty(self) -> float:
         """The duty the pump driver sees: what ctr0's output is doing now."""
@@ -361,13 +535,14 @@ class SimulatedDaq:
             if channel.counter == counter
         ]
         for task, channel in configured:
-            if task.running:
+            if task.running and not self._co_finished(task):
                 return channel.duty_cycle
         for _task, channel in configured:  # stopped but not cleared: the line idles
             return 1.0 if channel.idle_state == Level.HIGH else 0.0
         return 0.0  # an unreserved PFI line floats; the MOSFET's gate resistor pulls it low
 
     def _update_line(self) -> None:
+        self._update_trains()
         duty = self._compressor_line_duty()
         if duty != self._line_duty:
             self._line_duty = duty
@@ -377,14 +552,27 @@ class SimulatedDaq:
     # -- reading ------------------------------------------------------------------------
     def read_analog(self, task_name: str, requested: int, timeout_s: float, array_size: int):
         """(data (n_channels, n), n). Realtime reads wait outside the lock."""
+        data, n, _ = self.read_analog_from(task_name, requested, timeout_s, array_size)
+        return data, n
+
+    def read_analog_from(
+        self, task_name: str, requested: int, timeout_s: float, array_size: float
+    ) -> tuple[np.ndarray, int, int]:
+        """As read_analog, plus the index of the first sample read (waveform timing)."""
         with self.lock:
             task = self.task(task_name)
-            if task.kind != "ai":
+            if task.kind != "ai" and not (task.kind == "di" and task.timing is not None):
                 raise DaqmxStatus(DAQmxErrors.INVALID_TASK, f"{task_name!r} has no AI channels.")
-            if not task.running:
+            implicit_start = not task.running
+            if implicit_start:
                 self._start(task)  # DAQmx starts a task implicitly on read
+            waiting = task.armed or task.awaiting_reference
+        if waiting:
+            self._wait_for_trigger(task, timeout_s)
+        with self.lock:
             acquisition = task.acquisition
-            assert acquisition is not None
+            if acquisition is None:
+                raise DaqmxStatus(DAQmxErrors.INVALID_TASK, "The task stopped during the read.")
             if acquisition.error is not None:
                 raise acquisition.error
             n = acquisition.samples_wanted(requested)
@@ -399,7 +587,11 @@ class SimulatedDaq:
         with self.lock:
             if task.acquisition is not acquisition:
                 raise DaqmxStatus(DAQmxErrors.INVALID_TASK, "The task stopped during the read.")
-            return acquisition.take(n), n
+            first = acquisition.read_position
+            data = acquisition.take(n)
+            if implicit_start and isinstance(acquisition, OnDemandAi):
+                self._stop(task)  # an implicitly started on-demand read ends its task again
+            return data, n, first
 
     def _wait_for(self, task: SimTask, acquisition: AiAcquisition, n: int, timeout_s: float):
         deadline = math.inf if timeout_s < 0 else time.monotonic() + timeout_s
@@ -412,8 +604,8 @@ class SimulatedDaq:
                     raise acquisition.error
                 if available >= n:
                     return
-                if acquisition.done:
-                    break
+                if acquisition.done and not task.retriggerable:
+                    break  # a finished record waits for nothing (a retriggerable one may)
                 wait = acquisition.wait_seconds(n)
             now = time.monotonic()
             if now >= deadline:
@@ -475,95 +667,62 @@ class SimulatedDaq:
             channel.frequency_hz, channel.duty_cycle = frequency_hz, duty_cycle
         self._update_line()
 
-    def _refuse_if_watchdog_expired(self, task: SimTask) -> None:
-        for other in self.tasks.values():
-            if other.kind == "watchdog" and other.watchdog_expired:
-                if any(c.counter in other.watchdog_states for c in task.channels):
-                    raise DaqmxStatus(DAQmxErrors.WRITE_FAILED_BECAUSE_WATCHDOG_EXPIRED)
-
-    def write_analog_output(self, task_name: str, values: list[float], auto_start: bool) -> int:
+    def write_analog_output(self, task_name: str, values, auto_start: bool) -> int:
+        """`values`: (n_channels, n) volts, or one value per channel. On demand (no sample
+        clock) one sample each; with a sample clock they fill or extend the buffer."""
+        data = np.asarray(values, dtype=float)
         with self.lock:
             task = self.task(task_name)
             if task.kind != "ao":
                 raise DaqmxStatus(DAQmxErrors.INVALID_TASK, f"{task_name!r} has no AO channels.")
-            if len(values) != len(task.channels):
-                raise not_modelled("writing more than one sample per AO channel (buffered AO)")
-            for channel, value in zip(task.channels, values, strict=True):
-                if not (channel.min_v <= value <= channel.max_v):
+            data = data.reshape(len(task.channels), -1)
+            for channel, row in zip(task.channels, data, strict=True):
+                outside = row[(row < channel.min_v) | (row > channel.max_v)]
+                if outside.size:
                     raise DaqmxStatus(
                         DAQmxErrors.INVALID_AO_DATA_WRITE,
-                        f"{value} V on {channel.physical_channel}, range "
+                        f"{outside[0]} V on {channel.physical_channel}, range "
                         f"{channel.min_v}..{channel.max_v} V.",
                         samps_per_chan_written=0,
                     )
+            if task.timing is not None:
+                return self._write_output_buffer(task, data, auto_start)
+            if data.shape[1] != 1:
+                raise DaqmxStatus(
+                    DAQmxErrors.INVALID_ATTRIBUTE_VALUE,
+                    "An on-demand AO task writes one sample per channel; configure a sample "
+                    "clock for more.",
+                    samps_per_chan_written=0,
+                )
             if not task.running and not auto_start:
-                raise not_modelled("AO values written before start without auto_start")
+                raise DaqmxStatus(
+                    DAQmxErrors.CANNOT_WRITE_WHEN_AUTO_START_FALSE_AND_TASK_NOT_RUNNING,
+                    samps_per_chan_written=0,
+                )
             if not task.running:
                 self._start(task)
-            for channel, value in zip(task.channels, values, strict=True):
+            self._sync_running_ai()  # the new value lands at the sample it was written at
+            for channel, value in zip(task.channels, data[:, 0], strict=True):
                 self.ao_voltages[channel.physical_channel] = float(value)
             return 1
 
-    # -- watchdog -----------------------------------------------------------------------
-    def configure_watchdog_co(self, task_name: str, channel_names: str, states: list[int]) -> None:
-        with self.lock:
-            task = self.task(task_name)
-            if task.kind != "watchdog":
-                raise DaqmxStatus(DAQmxErrors.ACTION_NOT_SUPPORTED_TASK_NOT_WATCHDOG)
-            counters = self.device.resolve(channel_names, "ctr")
-            if len(states) != len(counters):
-                raise channels.invalid(f"{len(counters)} counters but {len(states)} states.")
-            for counter, raw in zip(counters, states, strict=True):
-                state = channels.enum_value(WatchdogCOExpirState, raw, "counter expiration state")
-                if state == WatchdogCOExpirState.NO_CHANGE:
-                    raise not_modelled("the NO_CHANGE counter expiration state")
-                task.watchdog_states[counter] = Level(state.value)
-
-    def control_watchdog(self, task_name: str, action: int) -> None:
-        with self.lock:
-            task = self.task(task_name)
-            if task.kind != "watchdog":
-                raise DaqmxStatus(DAQmxErrors.ACTION_NOT_SUPPORTED_TASK_NOT_WATCHDOG)
-            what = channels.enum_value(WDTTaskAction, action, "watchdog action")
-            self._sync_running_ai()
-            if what == WDTTaskAction.RESET_TIMER:
-                if task.watchdog_expired:
-                    raise DaqmxStatus(DAQmxErrors.CANT_RESET_EXPIRED_WATCHDOG)
-                self._reset_watchdog(task)
-            else:
-                task.watchdog_expired = False
-                self._reset_watchdog(task)
-                self._update_line()
-
-    def watchdog_expired(self, task_name: str) -> bool:
-        with self.lock:
-            self._sync_running_ai()
-            return self.task(task_name).watchdog_expired
-
-    def _reset_watchdog(self, task: SimTask) -> None:
-        # The simulated watchdog counts the sample clock (the world's time), not wall time:
-        # in fast mode that is the only clock there is; in realtime mode they agree.
-        if task.watchdog_timeout_s > 0:
-            task.watchdog_deadline_sample = self.world.sample_index + int(
-                round(task.watchdog_timeout_s * self.world.sample_rate_hz)
+    def _write_output_buffer(self, task: SimTask, data: np.ndarray, auto_start: bool) -> int:
+        generation = task.generation
+        if generation is None:  # before start: the buffer is what was written
+            task.output_buffer = (
+                data.copy() if task.output_buffer is None else np.hstack([task.output_buffer, data])
             )
-        else:  # -1: the timer never expires
-            task.watchdog_deadline_sample = None
-
-    def _watchdog_deadline(self) -> int | None:
-        deadlines = [
-            t.watchdog_deadline_sample
-            for t in self.tasks.values()
-            if t.kind == "watchdog" and t.running and t.watchdog_deadline_sample is not None
-        ]
-        return min(deadlines) if deadlines else None
-
-    def _expire_watchdogs(self) -> None:
-        now = self.world.sample_index
-        for task in self.tasks.values():
-            deadline = task.watchdog_deadline_sample
-            if task.kind == "watchdog" and task.running and deadline is not None:
-                if deadline <= now:
-                    task.watchdog_expired = True
-                    task.watchdog_deadline_sample = None
-        self._update_line()
+            if auto_start:
+                self._start(task)
+            return data.shape[1]
+        now = self.device_time_s()
+        generation.check_underflow(now)
+        if generation.error is not None:
+            error = generation.error
+            self._stop(task)
+            raise error
+        if generation.regenerate:
+            generation.buffer = data.copy()  # a regenerating buffer is rewritten in place
+        else:
+            generation.append(data)
+        return data.shape[1]

@@ -8,10 +8,17 @@ numbered name0, name1, ... when one call makes several channels.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-from nidaqmx.constants import AcquisitionType, Level
+import numpy as np
+from nidaqmx.constants import AcquisitionType, CountDirection, Edge, Level, UsageTypeCO
+from nidaqmx.utils import unflatten_channel_string
 
 from sim_backends.nidaqmx_grpc.acquisition import AiAcquisition
+from sim_backends.nidaqmx_grpc.generation import AoGeneration
+
+if TYPE_CHECKING:  # triggers.py builds on channels.py, which builds on this module
+    from sim_backends.nidaqmx_grpc.triggers import DigitalTrigger
 
 
 @dataclass
@@ -42,6 +49,18 @@ class CoChannel:
     idle_state: Level
     initial_delay_s: float
     output_terminal: str
+    usage: int = UsageTypeCO.PULSE_FREQUENCY.value  # how it was specified: freq, time, ticks
+
+
+@dataclass
+class CiChannel:
+    virtual_name: str
+    counter: str
+    measurement: int  # UsageTypeCI value
+    terminal: str  # the PFI (or internal terminal) it reads
+    edge: Edge
+    initial_count: int
+    direction: CountDirection
 
 
 @dataclass
@@ -54,12 +73,23 @@ class Timing:
 @dataclass
 class SimTask:
     name: str
-    kind: str | None = None  # "ai", "ao", "co", "watchdog"
+    owner: str = ""  # the creating client's connection ("ipv4:host:port"), for leases
+    kind: str | None = None  # "ai", "ao", "co", "ci", "do", "di", "watchdog"
     channels: list = field(default_factory=list)
     timing: Timing | None = None
     running: bool = False
     input_buffer_samples: int | None = None  # set by input_buf_size / CfgInputBuffer
     acquisition: AiAcquisition | None = None
+    events: dict[str, int] = field(default_factory=dict)  # registered event -> its N (events.py)
+    started_s: float = 0.0  # device clock at start (counter inputs count from here)
+    output_buffer: np.ndarray | None = None  # written to a sample-clocked AO or DO task
+    ao_regenerate: bool = True  # out_stream.regen_mode: DAQmx allows regeneration by default
+    generation: AoGeneration | None = None
+    start_trigger: DigitalTrigger | None = None
+    reference_trigger: DigitalTrigger | None = None
+    armed: bool = False  # started, its clock waiting for the start trigger
+    retriggerable: bool = False  # a finite AI record restarts at each start trigger
+    awaiting_reference: bool = False  # acquiring pre-trigger samples, record not yet ended
     # watchdog tasks only
     watchdog_timeout_s: float = -1.0
     watchdog_states: dict[str, Level] = field(default_factory=dict)
@@ -73,6 +103,9 @@ class SimTask:
         """Channels by virtual or physical name; all channels for an empty list."""
         if not names:
             return list(self.channels)
+        for channel in self.channels:  # a multi-line channel named by its line range
+            if len(names) > 1 and unflatten_channel_string(channel.virtual_name) == names:
+                return [channel]
         found = []
         for name in names:
             for channel in self.channels:
