@@ -182,6 +182,12 @@ def load_config(path: str | Path | None = None) -> RigConfig:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise UsageError(f"config file {path} does not exist") from None
+    except UnicodeDecodeError as exc:
+        # a binary file or another encoding (UTF-16 from some Windows editors): TOML is UTF-8
+        raise UsageError(
+            f"config file {path} is not UTF-8 text (byte {exc.start}: {exc.reason}); "
+            "save it as UTF-8 TOML"
+        ) from None
     except OSError as exc:
         raise UsageError(f"config file {path} cannot be read: {exc.strerror}") from None
     return parse_config(text, source=str(path))

@@ -6,6 +6,8 @@ this module is the one place where text such as "20kPa" or "112um/s" becomes suc
 
 from __future__ import annotations
 
+import math
+import sys
 from functools import lru_cache
 
 from rig.errors import UsageError
@@ -31,7 +33,7 @@ def to_unit(text: str | float | int, unit: str, *, name: str) -> float:
         raise UsageError(f"{name}: expected a quantity in {unit}, got {text!r}")
     if isinstance(text, int | float):
         if target.dimensionless:
-            return float(text)
+            return _usable(float(text), text, unit, name)
         raise UsageError(f"{name}: {text!r} has no unit; write it with one, e.g. '{text}{unit}'")
     cleaned = str(text).strip().replace("µ", "u").replace("μ", "u")
     if not cleaned:
@@ -45,11 +47,25 @@ def to_unit(text: str | float | int, unit: str, *, name: str) -> float:
     if quantity.dimensionless and not target.dimensionless:
         raise UsageError(f"{name}: {text!r} has no unit; write it with one, e.g. '{text}{unit}'")
     try:
-        return float(quantity.to(target).magnitude)
+        value = float(quantity.to(target).magnitude)
     except Exception:
         raise UsageError(
             f"{name}: {text!r} is not a {_dimension_word(target)} (expected units like {unit})"
         ) from None
+    return _usable(value, text, unit, name)
+
+
+def _usable(value: float, text: object, unit: str, name: str) -> float:
+    """Refuse what no computation can use: inf, NaN and subnormal magnitudes.
+
+    A subnormal value (below ~2.2e-308) has lost precision already, and dividing by it
+    overflows: `--step 1e-320kPa` would make an infinite number of steps.
+    """
+    if not math.isfinite(value):
+        raise UsageError(f"{name}: {text!r} is not a finite quantity in {unit}")
+    if value != 0.0 and abs(value) < sys.float_info.min:
+        raise UsageError(f"{name}: {text!r} is too small to compute with (below 1e-308 {unit})")
+    return value
 
 
 def _dimension_word(unit) -> str:
