@@ -2,12 +2,15 @@
 
 A record has a [record] table saying what it is and where it came from (kind, id, date,
 rig, the components it was made with, method, the run file it came from, the record it
-supersedes) and a [values] table of numbers whose names carry their units. Extra tables
-(e.g. [fit] residuals) are kept as they are. A folder of records is the calibration
-history of a rig: for each kind, the newest record is current and every older one stays.
+supersedes, the records it was built on) and a [values] table of numbers whose names
+carry their units. Extra tables (e.g. [fit] residuals) are kept as they are. A folder of
+records is the calibration history of a rig: for each slot (a kind, and for deflection
+records also which sensitivity: free lever or in contact), the newest record is current
+and every older one stays.
 
-The shipped records of the simulated rig live in calibration/sim/ and are installed with
-the package; they are read-only (writes go to a folder of the user's, see `store_for`).
+One store serves reading and writing (`store_for`): the next procedure and the next run
+read the records the last procedure wrote. The shipped records of the simulated rig live
+in calibration/sim/, are installed with the package and are never written.
 """
 
 from __future__ import annotations
@@ -23,6 +26,8 @@ from typing import Any
 
 import tomli_w
 
+from calibration.bands import out_of_band
+
 RECORD_FIELDS = ("kind", "id", "date", "rig", "method")
 HEADER = "# written by a rig calibration procedure; do not edit: a new record supersedes it\n"
 
@@ -37,6 +42,8 @@ class KindSpec:
     """Required numbers in [values]; names carry units."""
     procedure: str
     description: str
+    variants: tuple[str, ...] = ()
+    """Allowed values of [record] sensitivity (deflection only): each is its own slot."""
 
 
 KINDS: dict[str, KindSpec] = {
@@ -51,6 +58,7 @@ KINDS: dict[str, KindSpec] = {
         ("sensitivity_nm_per_v", "uncertainty_nm_per_v"),
         "rig calibrate deflection",
         "optical-pickup deflection sensitivity (nm of tip travel per volt)",
+        variants=("free-lever", "in-contact"),
     ),
     "aero": KindSpec(
         ("cantilever", "holder"),
@@ -73,6 +81,33 @@ KINDS: dict[str, KindSpec] = {
 }
 
 
+FREE_LEVER = "deflection"
+"""The slot of the free-lever pickup gain: what sweeps need (the lever moves freely)."""
+IN_CONTACT = "deflection:in-contact"
+"""The slot of the force-curve sensitivity: what scans need (heights of a surface)."""
+SLOT_PROCEDURES = {
+    IN_CONTACT: "run `rig calibrate deflection` (a force curve on a hard sample) first",
+    FREE_LEVER: "`rig calibrate deflection` measures only the in-contact sensitivity; the "
+    "free-lever gain comes from the pickup's own calibration (docs/calibration.md)",
+}
+
+
+def slot_name(kind: str, sensitivity: str = "") -> str:
+    """'deflection' for the free-lever gain, 'deflection:in-contact', else the kind."""
+    if kind == "deflection" and sensitivity == "in-contact":
+        return IN_CONTACT
+    return kind
+
+
+def slot_kind(slot: str) -> str:
+    return slot.split(":", 1)[0]
+
+
+def slot_procedure(slot: str) -> str:
+    """What to do when a slot has no record, as a phrase."""
+    return SLOT_PROCEDURES.get(slot) or f"run `{KINDS[slot_kind(slot)].procedure}` first"
+
+
 class CalibrationError(Exception):
     """A record is missing, unreadable or incomplete; the message names the file and field."""
 
@@ -92,6 +127,14 @@ class CalibrationRecord:
     @property
     def id(self) -> str:
         return self.record["id"]
+
+    @property
+    def slot(self) -> str:
+        return slot_name(self.kind, self.record.get("sensitivity", ""))
+
+    @property
+    def built_on(self) -> list[str]:
+        return list(self.record.get("built_on", []))
 
     @property
     def date(self) -> datetime:
@@ -127,7 +170,10 @@ def shipped_dir() -> Path:
     return Path(str(resources.files("calibration").joinpath("sim")))
 
 
-def read_record(path: Path) -> CalibrationRecord:
+def read_record(path: Path, *, now: datetime | None = None) -> CalibrationRecord:
+    """One record, checked: fields, kind, components, numbers in their bands, date not
+    in the future (`now`, default the clock). Any problem is a CalibrationError naming
+    the file and the field."""
     where = f"calibration record {path}"
     try:
         text = path.read_text(encoding="utf-8")
@@ -161,25 +207,74 @@ def read_record(path: Path) -> CalibrationRecord:
             raise CalibrationError(f"{where}: missing number [values] {name}")
         if not math.isfinite(value):
             raise CalibrationError(f"{where}: [values] {name} is not finite")
-    _parse_date(record["date"], str(path))
+    if spec.variants and record.get("sensitivity") not in spec.variants:
+        raise CalibrationError(
+            f"{where}: [record] sensitivity must be one of {', '.join(spec.variants)}, "
+            f"not {record.get('sensitivity')!r}"
+        )
+    built_on = record.get("built_on", [])
+    if not isinstance(built_on, list) or not all(isinstance(i, str) for i in built_on):
+        raise CalibrationError(f"{where}: [record] built_on must be a list of record ids")
+    problem = out_of_band(record["kind"], values)
+    if problem:
+        raise CalibrationError(f"{where}: {problem}")
+    date = _parse_date(record["date"], str(path))
+    now = now or datetime.now(UTC)
+    if date > now:
+        # a record from the future would shadow every real one made until then
+        raise CalibrationError(
+            f"{where}: [record] date {record['date']} is in the future "
+            f"(now {now.isoformat(timespec='seconds')}); fix the clock or remove the file"
+        )
     tables = {k: v for k, v in raw.items() if k not in ("record", "values")}
     return CalibrationRecord(str(path), text, record, dict(values), tables)
 
 
 class CalibrationStore:
-    """The records in one folder: current record per kind, history, and new records."""
+    """The records in one folder: current record per slot, history, and new records.
 
-    def __init__(self, directory: Path, *, read_only: bool = False) -> None:
+    `seed`: a folder of records the store starts from. Until the first record is written
+    the store reads the seed's records; the first write copies them in, so the history
+    continues from them (the simulated rig's working store starts from the shipped
+    records this way).
+    """
+
+    def __init__(
+        self, directory: Path, *, read_only: bool = False, seed: Path | None = None
+    ) -> None:
         self.directory = Path(directory)
         self.read_only = read_only
+        self.seed = Path(seed) if seed is not None else None
 
-    def records(self, kind: str | None = None) -> list[CalibrationRecord]:
-        """All records (of one kind), oldest first. An unreadable one is an error."""
-        if not self.directory.is_dir():
-            raise CalibrationError(f"calibration folder {self.directory} does not exist")
-        found = [read_record(p) for p in sorted(self.directory.glob("*.toml"))]
-        if kind is not None:
-            found = [r for r in found if r.kind == kind]
+    @property
+    def reading_directory(self) -> Path:
+        """Where records are read from now: the folder, or its seed until it exists."""
+        if self.seed is not None and not self.directory.is_dir():
+            return self.seed
+        return self.directory
+
+    def describe(self) -> str:
+        """Which store this is, in words, for `rig calibrate show`."""
+        if self.read_only:
+            return f"{self.directory} (the shipped records, read-only)"
+        if self.seed is not None and not self.directory.is_dir():
+            return (
+                f"{self.directory} (the simulated rig's store; not written yet, so it reads "
+                f"the shipped records in {self.seed})"
+            )
+        if self.seed is not None:
+            return f"{self.directory} (the simulated rig's store, started from the shipped records)"
+        return str(self.directory)
+
+    def records(
+        self, kind: str | None = None, *, now: datetime | None = None
+    ) -> list[CalibrationRecord]:
+        """All records (of one kind), oldest first. An unreadable one is an error,
+        and so is a record that supersedes or was built on an id the store does not hold."""
+        folder = self.reading_directory
+        if not folder.is_dir():
+            raise CalibrationError(f"calibration folder {folder} does not exist")
+        found = [read_record(p, now=now) for p in sorted(folder.glob("*.toml"))]
         ids: dict[str, str] = {}
         for r in found:
             if r.id in ids:
@@ -187,17 +282,32 @@ class CalibrationStore:
                     f"calibration records {ids[r.id]} and {r.path} have the same id {r.id}"
                 )
             ids[r.id] = r.path
+        for r in found:
+            named = [("supersedes", r.record.get("supersedes", ""))]
+            named += [("built_on", i) for i in r.built_on]
+            for field_name, other in named:
+                if other and other not in ids:
+                    raise CalibrationError(
+                        f"calibration record {r.path}: [record] {field_name} names "
+                        f"{other!r}, which is not a record in {folder}"
+                    )
+        if kind is not None:
+            found = [r for r in found if r.kind == kind]
         return sorted(found, key=lambda r: (r.date, r.id))
 
-    def current(self) -> dict[str, CalibrationRecord]:
-        """The newest record of each kind."""
+    def current(self, *, now: datetime | None = None) -> dict[str, CalibrationRecord]:
+        """The newest record of each slot (see `slot_name`)."""
         current: dict[str, CalibrationRecord] = {}
-        for r in self.records():
-            current[r.kind] = r  # sorted oldest first: the last one wins
+        for r in self.records(now=now):
+            current[r.slot] = r  # sorted oldest first: the last one wins
         return current
 
-    def history(self, kind: str) -> list[CalibrationRecord]:
-        return self.records(kind)
+    def history(self, slot: str) -> list[CalibrationRecord]:
+        """The records of one slot ('deflection' is the free-lever gain), oldest first."""
+        return [r for r in self.records(slot_kind(slot)) if r.slot == slot]
+
+    def by_id(self) -> dict[str, CalibrationRecord]:
+        return {r.id: r for r in self.records()}
 
     def write(
         self,
@@ -207,25 +317,37 @@ class CalibrationStore:
         rig: str,
         components: dict[str, str],
         method: str,
+        sensitivity: str = "",
+        built_on: list[str] | tuple[str, ...] = (),
         source_run: str = "",
         source_run_uid: str = "",
         software_version: str = "",
         tables: dict[str, dict[str, Any]] | None = None,
         now: datetime | None = None,
     ) -> CalibrationRecord:
-        """A new record that supersedes the current one of its kind; never overwrites."""
+        """A new record that supersedes the current one of its slot; never overwrites.
+
+        `sensitivity` (deflection records): "free-lever" or "in-contact". `built_on`: the
+        ids of the records the procedure's run used."""
         if self.read_only:
             raise CalibrationError(
                 f"calibration folder {self.directory} is read-only (the shipped records)"
             )
         if kind not in KINDS:
             raise CalibrationError(f"unknown calibration kind {kind!r}")
+        variants = KINDS[kind].variants
+        if variants and sensitivity not in variants:
+            raise CalibrationError(
+                f"a {kind} record needs sensitivity = one of {', '.join(variants)}"
+            )
+        self._start_from_seed()
         self.directory.mkdir(parents=True, exist_ok=True)
-        previous = self.current().get(kind) if any(self.directory.glob("*.toml")) else None
         now = now or datetime.now(UTC)
+        slot = slot_name(kind, sensitivity)
+        previous = self.current(now=now).get(slot) if any(self.directory.glob("*.toml")) else None
         stamp = now.strftime("%Y%m%dT%H%M%S%fZ")
         record_id = f"{kind}-{stamp}"
-        record = {
+        record: dict[str, Any] = {
             "kind": kind,
             "id": record_id,
             "date": now.isoformat(timespec="microseconds").replace("+00:00", "Z"),
@@ -234,31 +356,57 @@ class CalibrationStore:
             "source_run": source_run,
             "source_run_uid": source_run_uid,
             "supersedes": previous.id if previous else "",
+            "built_on": list(built_on),
             "software_version": software_version,
             "components": {role: components[role] for role in KINDS[kind].components},
         }
+        if variants:
+            record["sensitivity"] = sensitivity
         text = HEADER + tomli_w.dumps({"record": record, "values": values, **(tables or {})})
         path = self.directory / f"{record_id}.toml"
         with open(path, "x", encoding="utf-8") as f:  # "x": a record is never overwritten
             f.write(text)
-        written = read_record(path)  # what was written must read back as a valid record
-        return written
+        try:
+            return read_record(path, now=now)  # what was written must read back as valid
+        except CalibrationError:
+            path.unlink()  # an implausible record must not stay to be read by the next run
+            raise
+
+    def _start_from_seed(self) -> None:
+        if self.seed is None or self.directory.exists():
+            return
+        self.directory.mkdir(parents=True)
+        for path in self.seed.glob("*.toml"):
+            shutil.copy2(path, self.directory / path.name)
 
 
-def store_for(directory: Path | None, *, for_writing: bool = False) -> CalibrationStore:
-    """The store a command uses.
+WORKING_STORE = Path("calibration-records")
+"""Where a rig without a configured calibration folder keeps its records (per working
+directory, like the runs/ folder)."""
 
-    With a folder: that folder. Without: the shipped simulated-rig records, read-only.
-    A procedure that must write without a folder gets `./calibration-records`, started
-    as a copy of the shipped records so the history continues from them.
+
+def is_shipped(directory: Path) -> bool:
+    """Whether `directory` is the installed shipped records (by resolved path)."""
+    try:
+        return Path(directory).resolve() == shipped_dir().resolve()
+    except OSError:
+        return False
+
+
+def store_for(directory: Path | None, *, simulated: bool = True) -> CalibrationStore:
+    """The one store a command reads from and writes to.
+
+    With a folder (`--calibration-dir` or the config's): that folder; the installed
+    shipped records are refused (they are never written, and are already the simulated
+    rig's starting point). Without: `./calibration-records`. On a simulated rig it starts
+    from the shipped records (read from there until the first write copies them in); on
+    a real rig it starts empty, so every record it holds was made by its procedures.
     """
     if directory is not None:
+        if is_shipped(directory):
+            raise CalibrationError(
+                f"--calibration-dir {directory} is the installed shipped records, which are "
+                "never written: give another folder, or none to use ./calibration-records"
+            )
         return CalibrationStore(directory)
-    if not for_writing:
-        return CalibrationStore(shipped_dir(), read_only=True)
-    working = Path("calibration-records")
-    if not working.exists():
-        working.mkdir(parents=True)
-        for path in shipped_dir().glob("*.toml"):
-            shutil.copy2(path, working / path.name)
-    return CalibrationStore(working)
+    return CalibrationStore(WORKING_STORE, seed=shipped_dir() if simulated else None)

@@ -1,6 +1,8 @@
 """Which calibration records a run may use: the staleness rules.
 
-A run names the kinds it needs. For each:
+A run names the slots it needs: a kind, or for the deflection sensitivity which one
+("deflection" is the free-lever gain a sweep needs, "deflection:in-contact" the force-curve
+sensitivity a scan's heights need). For each:
 * missing: refused (there is nothing to compute with);
 * made with other components than the rig config names: refused on hardware unless the
   user overrides it (`--accept-calibration`), and the override is recorded in the run
@@ -14,7 +16,15 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
-from calibration.records import KINDS, CalibrationError, CalibrationRecord, store_for
+from calibration.records import (
+    KINDS,
+    CalibrationError,
+    CalibrationRecord,
+    CalibrationStore,
+    slot_kind,
+    slot_procedure,
+    store_for,
+)
 from rig.config import RigConfig
 from rig.errors import UsageError
 
@@ -24,6 +34,7 @@ HARDWARE_BACKENDS = ("nidaqmx",)
 @dataclass
 class CalibrationUse:
     records: dict[str, CalibrationRecord]
+    """By kind: the one record of each kind the run uses."""
     directory: str
     warnings: list[str] = field(default_factory=list)
     overrides: list[str] = field(default_factory=list)
@@ -39,6 +50,18 @@ def calibration_directory(config: RigConfig, given: Path | None) -> Path | None:
     return Path(configured) if configured else None
 
 
+def is_simulated(backend: str) -> bool:
+    return backend not in HARDWARE_BACKENDS
+
+
+def run_store(config: RigConfig, given: Path | None, backend: str) -> CalibrationStore:
+    """The store a run or procedure reads (and a procedure writes): see `store_for`."""
+    try:
+        return store_for(calibration_directory(config, given), simulated=is_simulated(backend))
+    except CalibrationError as exc:
+        raise UsageError(str(exc)) from None
+
+
 def select_records(
     config: RigConfig,
     needed: tuple[str, ...],
@@ -49,22 +72,27 @@ def select_records(
     now: datetime | None = None,
     optional: tuple[str, ...] = (),
 ) -> CalibrationUse:
-    directory = calibration_directory(config, calibration_dir)
-    store = store_for(directory)
+    store = run_store(config, calibration_dir, backend)
+    now = now or datetime.now(UTC)
+    if store.seed is None and not store.directory.is_dir():
+        raise UsageError(
+            f"no calibration records in {store.directory}: a real rig's records are made by "
+            "its procedures; start with `rig calibrate pressure-zero`"
+        )
     try:
-        current = store.current()
+        current = store.current(now=now)
     except CalibrationError as exc:
         raise UsageError(str(exc)) from None
-    use = CalibrationUse({}, str(store.directory))
-    hardware = backend in HARDWARE_BACKENDS
+    use = CalibrationUse({}, str(store.reading_directory))
+    hardware = not is_simulated(backend)
     max_age_s = config["rig"]["calibration_max_age"]
-    now = now or datetime.now(UTC)
-    for kind in needed + tuple(k for k in optional if k in current and k not in needed):
-        record = current.get(kind)
+    for slot in needed + tuple(k for k in optional if k in current and k not in needed):
+        record = current.get(slot)
+        kind = slot_kind(slot)
         if record is None:
+            what = "in-contact deflection" if slot != kind else kind
             raise UsageError(
-                f"no {kind} calibration record in {store.directory}: run "
-                f"`{KINDS[kind].procedure}` first"
+                f"no {what} calibration record in {store.reading_directory}: {slot_procedure(slot)}"
             )
         for role in KINDS[kind].components:
             installed = config["components"][role]

@@ -132,11 +132,12 @@ def run_scan(
 ) -> RunOutcome[ScanResult]:
     """`x_scale_override`: use this X coefficient instead of the stage record's (the stage
     calibration measures in the sensor's own units with 1.0)."""
+    from calibration.records import IN_CONTACT  # heights need the force-curve sensitivity
     from rig.calibration_check import select_records
 
     backend = backend or config["rig"]["backend"]
     needs_air = compare_air_pa > 0 or values["pressure"] > 0
-    needed = ("pressure-sensor", "deflection", "stage") + (("aero",) if needs_air else ())
+    needed = ("pressure-sensor", IN_CONTACT, "stage") + (("aero",) if needs_air else ())
     use = select_records(
         config, needed, backend=backend, calibration_dir=calibration_dir, accept_calibration=True
     )

@@ -7,7 +7,7 @@ what makes the uncertainty honest rather than fitted to one run.
 import numpy as np
 import pytest
 
-from calibration.records import store_for
+from calibration.records import shipped_dir, store_for
 from rig.calibrations.aero import aero_values, run_aero
 from rig.calibrations.fits import fit_lift_off, mean_of_blocks
 from rig.calibrations.pressure_zero import run_pressure_zero
@@ -64,7 +64,7 @@ def test_aero_recovers_slope_and_lift_off(tmp_path, seed):
 
 def test_calibrate_commands_store_records_that_the_next_run_uses(tmp_path):
     folder = tmp_path / "cal"
-    for path in store_for(None).directory.glob("*.toml"):
+    for path in shipped_dir().glob("*.toml"):
         folder.mkdir(exist_ok=True)
         (folder / path.name).write_text(path.read_text())
     done = run_rig(
@@ -87,7 +87,8 @@ def test_calibrate_commands_store_records_that_the_next_run_uses(tmp_path):
     current = {r["kind"]: r["id"] for r in json.loads(shown.stdout)["records"]}
     assert current["pressure-sensor"] == new["record"]["id"]
     history = run_rig("calibrate", "show", "--calibration-dir", str(folder), "--history")
-    assert history.stdout.count("pressure-sensor:") == 2
+    listed = [line for line in history.stdout.splitlines() if line.startswith("pressure-sensor:")]
+    assert len(listed) == 2  # one line per record; the chain below is indented
 
 
 def test_block_mean_uncertainty_on_known_noise():

@@ -5,10 +5,12 @@ from datetime import UTC, datetime, timedelta
 import pytest
 
 from calibration.records import (
+    IN_CONTACT,
     KINDS,
     CalibrationError,
     CalibrationStore,
     read_record,
+    shipped_dir,
     store_for,
 )
 
@@ -22,16 +24,17 @@ DEFLECTION = {"sensitivity_nm_per_v": 650.0, "uncertainty_nm_per_v": 2.0}
 
 
 def write(store, kind="deflection", values=DEFLECTION, when=None, **kw):
+    if kind == "deflection":
+        kw.setdefault("sensitivity", "free-lever")
     return store.write(
         kind, values, rig="test rig", components=COMPONENTS, method="test", now=when, **kw
     )
 
 
 def test_shipped_records_cover_every_kind_and_are_valid():
-    store = store_for(None)
-    assert store.read_only
-    current = store.current()
-    assert set(current) == set(KINDS)
+    current = CalibrationStore(shipped_dir(), read_only=True).current()
+    # both deflection sensitivities: the free-lever gain (sweeps) and in contact (scans)
+    assert set(current) == set(KINDS) | {IN_CONTACT}
     for record in current.values():
         assert record.components  # each says what it was made with
 
@@ -59,12 +62,16 @@ def test_records_are_never_overwritten(tmp_path):
 
 def test_the_shipped_folder_is_read_only():
     with pytest.raises(CalibrationError, match="read-only"):
-        write(store_for(None))
+        write(CalibrationStore(shipped_dir(), read_only=True))
+    with pytest.raises(CalibrationError, match="installed shipped records"):
+        store_for(shipped_dir())
 
 
 def test_writing_without_a_folder_starts_from_the_shipped_history(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    store = store_for(None, for_writing=True)
+    store = store_for(None)
+    assert store.current()["deflection"].id == "deflection-sim-0001"  # read before any write
+    assert not (tmp_path / "calibration-records").exists()
     new = write(store)
     assert new.record["supersedes"] == "deflection-sim-0001"
     assert len(store.history("deflection")) == 2

@@ -32,20 +32,30 @@ def test_matching_records_are_used_without_warnings():
 
 def test_a_missing_record_is_refused(tmp_path):
     folder = copy_of_shipped(tmp_path)
-    for path in folder.glob("deflection-*.toml"):
-        path.unlink()
+    for path in folder.glob("*.toml"):
+        if not path.name.startswith("pressure-sensor"):  # records built on deflection go too
+            path.unlink()
     with pytest.raises(UsageError, match="no deflection calibration record.*rig calibrate"):
         select_records(sim_config(), NEEDED, backend="sim", calibration_dir=folder)
 
 
-def test_other_components_refused_on_hardware():
+def test_other_components_refused_on_hardware(tmp_path):
     with pytest.raises(UsageError, match="made with cantilever 'sim-NCHV-stiff'.*--accept"):
-        select_records(sim_config(**OTHER_LEVER), NEEDED, backend="nidaqmx")
+        select_records(
+            sim_config(**OTHER_LEVER),
+            NEEDED,
+            backend="nidaqmx",
+            calibration_dir=copy_of_shipped(tmp_path),
+        )
 
 
-def test_other_components_with_override_on_hardware_is_recorded():
+def test_other_components_with_override_on_hardware_is_recorded(tmp_path):
     use = select_records(
-        sim_config(**OTHER_LEVER), NEEDED, backend="nidaqmx", accept_calibration=True
+        sim_config(**OTHER_LEVER),
+        NEEDED,
+        backend="nidaqmx",
+        accept_calibration=True,
+        calibration_dir=copy_of_shipped(tmp_path),
     )
     assert use.overrides and "NCHV serial 999" in use.overrides[0]
 
@@ -67,6 +77,7 @@ def test_an_old_record_warns(tmp_path):
         rig="sim",
         components=config["components"],
         method="fresh",
+        sensitivity="free-lever",
         now=later,
     )
     use = select_records(config, NEEDED, backend="sim", calibration_dir=store.directory, now=later)

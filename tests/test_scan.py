@@ -162,10 +162,12 @@ def test_refused_before_the_stage_moves(tmp_path, args, message):
     assert not list(tmp_path.glob("*.h5"))
 
 
-def test_on_hardware_a_speed_the_waveform_cannot_make_is_refused_with_the_limit():
+def test_on_hardware_a_speed_the_waveform_cannot_make_is_refused_with_the_limit(tmp_path):
     values = parse_all(grating_scan.PARAMETERS, {"speed": "11.2mm/s"})
+    records = tmp_path / "records"  # a real rig has no shipped records: give it a store
+    shutil.copytree(shipped_dir(), records)
     with pytest.raises(UsageError, match="too fast for the Nano-Drive waveform.*at most"):
-        run_scan(load_config(), values, "unused.h5", backend="nidaqmx")
+        run_scan(load_config(), values, "unused.h5", backend="nidaqmx", calibration_dir=records)
 
 
 def test_deflection_calibration_recovers_the_contact_sensitivity(tmp_path):

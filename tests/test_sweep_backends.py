@@ -1,10 +1,12 @@
 """The sweep through the real driver code paths agrees with the in-process simulation."""
 
+import shutil
 import sys
 
 import numpy as np
 import pytest
 
+from calibration.records import shipped_dir
 from rig.config import load_config
 from rig.parameters import parse_all
 from rig.protocols import pressure_sweep
@@ -67,7 +69,13 @@ def test_pwm_board_sim_backend_agrees_within_noise(tmp_path, reference):
 
 
 def test_real_nidaqmx_without_the_driver_says_how_to_run_simulated(tmp_path):
-    done = run_rig("sweep", "--backend", "nidaqmx", "--out", str(tmp_path), "--stop", "2kPa")
+    # a real rig has no shipped records: give it a store so the run gets to the driver
+    records = tmp_path / "records"
+    shutil.copytree(shipped_dir(), records)
+    done = run_rig(
+        "sweep", "--backend", "nidaqmx", "--out", str(tmp_path), "--stop", "2kPa",
+        "--calibration-dir", str(records), "--accept-calibration",
+    )  # fmt: skip
     assert done.returncode == 1
     assert "NI-DAQmx is not installed" in done.stderr and "nidaqmx-sim" in done.stderr
     assert "Traceback" not in done.stderr

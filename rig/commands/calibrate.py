@@ -1,9 +1,10 @@
 """`rig calibrate ...`: calibration procedures and the records they leave.
 
 Each procedure is a run (it writes a run file like any other) that ends in a new record
-in the calibration folder (`--calibration-dir`, or the config's; on the simulated rig
-without either, `./calibration-records`, started from the shipped records). A new record
-supersedes the current one of its kind; nothing is overwritten.
+in the store it read its own records from (`--calibration-dir`, or the config's, else
+`./calibration-records`, which on the simulated rig starts from the shipped records). A
+new record supersedes the current one of its slot and names the records its run used
+(`built_on`); nothing is overwritten.
 """
 
 from __future__ import annotations
@@ -13,8 +14,8 @@ import sys
 from datetime import UTC, datetime
 from pathlib import Path
 
-from calibration.records import KINDS, CalibrationError, CalibrationRecord, store_for
-from rig.calibration_check import calibration_directory
+from calibration.records import KINDS, CalibrationError, CalibrationRecord
+from rig.calibration_check import calibration_directory, run_store
 from rig.commands.sweep import _progress, add_common_run_options, run_options
 from rig.config import load_config
 from rig.errors import RunFailed, UsageError
@@ -87,9 +88,30 @@ def register(subparsers) -> None:
     show.set_defaults(func=run_show)
 
 
-def _store_new_record(args, config, kind, values, outcome, *, method, tables=None):
+def _backend(args, config) -> str:
+    return args.backend or config["rig"]["backend"]
+
+
+def _writable_store(args, config):
+    """The store the procedure will write to, checked before anything moves."""
+    store = run_store(config, args.calibration_dir, _backend(args, config))
+    if store.read_only:
+        raise UsageError(f"calibration folder {store.directory} is read-only")
+    return store
+
+
+def _records_used(run_path: Path) -> list[str]:
+    """The ids of the calibration records the procedure's run used, from its run file."""
+    import h5py
+
+    with h5py.File(run_path, "r") as f:
+        embedded = json.loads(f.attrs["calibration_json"])
+    return sorted(entry["record"]["id"] for entry in embedded.values())
+
+
+def _store_new_record(args, config, kind, values, outcome, *, method, tables=None, sensitivity=""):
     directory = calibration_directory(config, args.calibration_dir)
-    store = store_for(directory, for_writing=True)
+    store = _writable_store(args, config)
     try:
         record = store.write(
             kind,
@@ -97,6 +119,8 @@ def _store_new_record(args, config, kind, values, outcome, *, method, tables=Non
             rig=config["rig"]["name"],
             components=config["components"],
             method=method,
+            sensitivity=sensitivity,
+            built_on=_records_used(outcome.path),
             source_run=str(Path(outcome.path).resolve()),
             source_run_uid=outcome.run_uid,
             software_version=software_version(),
@@ -106,8 +130,8 @@ def _store_new_record(args, config, kind, values, outcome, *, method, tables=Non
         raise RunFailed(f"the calibration ran but its record could not be stored: {exc}") from exc
     if directory is None:
         print(
-            f"rig: note: no calibration folder configured; the record went to {store.directory}/"
-            f" (use it with --calibration-dir {store.directory})",
+            f"rig: note: no calibration folder configured; the record went to the working "
+            f"store {store.directory}/, which the next run and procedure here read",
             file=sys.stderr,
         )
     return record
@@ -144,6 +168,7 @@ def run_pressure_zero_command(args) -> int:
 
     duration_s = DURATION.parse(args.duration)
     config = load_config(args.config)
+    _writable_store(args, config)
     outcome = run_pressure_zero(
         config,
         duration_s,
@@ -176,7 +201,7 @@ def _current_records(args, config, kinds: tuple[str, ...]) -> dict:
     return select_records(
         config,
         kinds,
-        backend=args.backend or config["rig"]["backend"],
+        backend=_backend(args, config),
         calibration_dir=args.calibration_dir,
         accept_calibration=True,
     ).records
@@ -187,6 +212,7 @@ def run_aero_command(args) -> int:
 
     values = parse_all(AERO_PARAMETERS, {p.name: getattr(args, p.name) for p in AERO_PARAMETERS})
     config = load_config(args.config)
+    _writable_store(args, config)
     outcome = run_aero(
         config,
         values,
@@ -226,6 +252,7 @@ def run_deflection_command(args) -> int:
         DEFLECTION_PARAMETERS, {p.name: getattr(args, p.name) for p in DEFLECTION_PARAMETERS}
     )
     config = load_config(args.config)
+    _writable_store(args, config)
     outcome = run_deflection(
         config,
         args.out,
@@ -242,6 +269,7 @@ def run_deflection_command(args) -> int:
         outcome,
         method=f"force curve on a hard sample: Z pushed {values['indent']:g} um and back at "
         f"{values['speed']:g} um/s in contact; slope of pickup volts vs Z monitor",
+        sensitivity="in-contact",
     )
     return _report(args, record, outcome)
 
@@ -252,6 +280,7 @@ def run_stage_command(args) -> int:
 
     values = parse_all(STAGE_PARAMETERS, {p.name: getattr(args, p.name) for p in STAGE_PARAMETERS})
     config = load_config(args.config)
+    _writable_store(args, config)
     scan_values = parse_all(
         grating_scan.PARAMETERS,
         {"length": f"{values['length']}um", "speed": f"{values['speed']}um/s"},
@@ -279,50 +308,74 @@ def run_stage_command(args) -> int:
 
 def run_show(args) -> int:
     config = load_config(args.config)
-    store = store_for(calibration_directory(config, args.calibration_dir))
+    store = run_store(config, args.calibration_dir, config["rig"]["backend"])
     try:
         records = store.records() if args.history else list(store.current().values())
     except CalibrationError as exc:
         raise UsageError(str(exc)) from None
     now = datetime.now(UTC)
-    rows = []
-    for r in records:
-        mismatched = {
-            role: (r.components.get(role), config["components"][role])
-            for role in KINDS[r.kind].components
-            if r.components.get(role) != config["components"][role]
-        }
-        rows.append(
-            {
-                "kind": r.kind,
-                "id": r.id,
-                "path": r.path,
-                "date": r.record["date"],
-                "age_days": r.age_s(now) / 86400,
-                "method": r.record["method"],
-                "components": r.components,
-                "matches_config": not mismatched,
-                "source_run": r.record.get("source_run", ""),
-                "supersedes": r.record.get("supersedes", ""),
-                "values": r.values,
-            }
-        )
+    rows = [_row(r, config, now) for r in records]
     if args.json:
-        print(json.dumps({"folder": str(store.directory), "records": rows}, indent=2))
+        print(json.dumps({"folder": str(store.reading_directory), "records": rows}, indent=2))
         return 0
-    print(
-        f"calibration folder: {store.directory}{' (shipped, read-only)' if store.read_only else ''}"
-    )
+    print(f"calibration store: {store.describe()}")
     for row in rows:
         flag = "" if row["matches_config"] else "  [made with other components than the config]"
-        print(f"\n{row['kind']}: {row['id']}  ({row['age_days']:.1f} days old){flag}")
+        print(f"\n{row['slot']}: {row['id']}  ({row['age_days']:.1f} days old){flag}")
         print(f"  file:       {row['path']}")
         print(f"  made with:  {', '.join(f'{k} {v}' for k, v in row['components'].items())}")
         print(f"  method:     {row['method']}")
+        if row["sensitivity"]:
+            print(f"  kind:       {row['sensitivity']} sensitivity")
         if row["source_run"]:
             print(f"  from run:   {row['source_run']}")
         if row["supersedes"]:
             print(f"  supersedes: {row['supersedes']}")
+        if row["built_on"]:
+            print(f"  built on:   {', '.join(row['built_on'])}")
         for name, value in row["values"].items():
             print(f"  {name} = {value:g}" if isinstance(value, float) else f"  {name} = {value}")
+    if args.history:
+        print("\nchain of the current records (each built on the records below it):")
+        by_id = {r.id: r for r in records}
+        for record in store.current().values():
+            for line in _chain(record, by_id):
+                print(line)
     return 0
+
+
+def _row(r: CalibrationRecord, config, now: datetime) -> dict:
+    mismatched = {
+        role: (r.components.get(role), config["components"][role])
+        for role in KINDS[r.kind].components
+        if r.components.get(role) != config["components"][role]
+    }
+    return {
+        "kind": r.kind,
+        "slot": r.slot,
+        "sensitivity": r.record.get("sensitivity", ""),
+        "id": r.id,
+        "path": r.path,
+        "date": r.record["date"],
+        "age_days": r.age_s(now) / 86400,
+        "method": r.record["method"],
+        "components": r.components,
+        "matches_config": not mismatched,
+        "source_run": r.record.get("source_run", ""),
+        "supersedes": r.record.get("supersedes", ""),
+        "built_on": r.built_on,
+        "values": r.values,
+    }
+
+
+def _chain(record: CalibrationRecord, by_id: dict, depth: int = 0, seen=None) -> list[str]:
+    """The record and, indented under it, the records it was built on, recursively."""
+    seen = set() if seen is None else seen
+    lines = [f"{'  ' * (depth + 1)}{record.slot}: {record.id} ({record.record['date']})"]
+    if record.id in seen:  # ids are unique and dated, so a loop means a hand-edited file
+        return lines
+    seen.add(record.id)
+    for other in record.built_on:
+        if other in by_id:
+            lines += _chain(by_id[other], by_id, depth + 1, seen)
+    return lines

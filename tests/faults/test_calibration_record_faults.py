@@ -1,0 +1,91 @@
+"""Hostile calibration records are refused before anything moves (issue 13).
+
+Before the fix a record dated 2099 was accepted and shadowed every newer one, a
+`supersedes` id that names nothing was accepted, and a pressure record with
+sensitivity_per_kpa = -0.018 was used by the loop and defeated the overpressure trip.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from calibration.records import CalibrationError, CalibrationStore, read_record, shipped_dir
+from tests.conftest import run_rig
+
+
+@pytest.fixture
+def store(tmp_path):
+    folder = tmp_path / "records"
+    folder.mkdir()
+    for path in shipped_dir().glob("*.toml"):
+        (folder / path.name).write_text(path.read_text())
+    return folder
+
+
+def _edit(folder, name, old, new):
+    path = folder / name
+    text = path.read_text()
+    assert old in text
+    path.write_text(text.replace(old, new))
+    return path
+
+
+def _refused_before_anything_moves(store, tmp_path, *must_contain):
+    runs = tmp_path / "runs"
+    done = run_rig("sweep", "--calibration-dir", str(store), "--out", str(runs))
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in done.stderr
+    for text in must_contain:
+        assert text in lines[0], lines[0]
+    assert not runs.exists() or not list(runs.glob("*.h5"))
+
+
+def test_a_record_dated_in_the_future_is_refused_naming_the_file(store, tmp_path):
+    path = _edit(
+        store, "pressure-sensor-sim-0001.toml", "2026-12-14T00:00:00Z", "2099-01-01T00:00:00Z"
+    )
+    with pytest.raises(CalibrationError, match="in the future"):
+        read_record(path)
+    _refused_before_anything_moves(store, tmp_path, str(path), "in the future")
+
+
+def test_a_supersedes_id_that_does_not_exist_is_an_error(store, tmp_path):
+    path = _edit(store, "aero-sim-0001.toml", 'supersedes = ""', 'supersedes = "aero-nowhere-0000"')
+    with pytest.raises(CalibrationError, match="aero-nowhere-0000"):
+        CalibrationStore(store).current()
+    _refused_before_anything_moves(store, tmp_path, str(path), "supersedes", "aero-nowhere-0000")
+
+
+@pytest.mark.parametrize("bad", ["0.0", "-0.018", "0.036144"], ids=["zero", "negative", "2x"])
+def test_an_implausible_pressure_sensitivity_is_refused_with_field_and_band(store, tmp_path, bad):
+    _edit(
+        store,
+        "pressure-sensor-sim-0001.toml",
+        "sensitivity_per_kpa = 0.018072",
+        f"sensitivity_per_kpa = {bad}",
+    )
+    _refused_before_anything_moves(
+        store, tmp_path, "pressure-sensor-sim-0001.toml", "sensitivity_per_kpa", "0.0171..0.0189"
+    )
+
+
+@pytest.mark.parametrize(
+    ("name", "old", "new", "field"),
+    [
+        ("pressure-sensor-sim-0001.toml", "offset_fraction = 0.0424", "offset_fraction = 0.2",
+         "offset_fraction"),
+        ("deflection-sim-0001.toml", "sensitivity_nm_per_v = 666.6667",
+         "sensitivity_nm_per_v = -666.6667", "sensitivity_nm_per_v"),
+        ("aero-sim-0001.toml", "rise_slope_um_per_kpa = 0.333333",
+         "rise_slope_um_per_kpa = -0.333333", "rise_slope_um_per_kpa"),
+        ("stage-sim-0001.toml", "x_scale = 1.0\n", "x_scale = 2.0\n", "x_scale"),
+        ("deflection-sim-0001.toml", "uncertainty_nm_per_v = 0.5", "uncertainty_nm_per_v = -0.5",
+         "uncertainty_nm_per_v"),
+    ],
+)  # fmt: skip
+def test_every_kind_is_checked_against_its_band(store, name, old, new, field):
+    path = _edit(store, name, old, new)
+    with pytest.raises(CalibrationError) as caught:
+        read_record(path)
+    assert str(path) in str(caught.value) and field in str(caught.value)
