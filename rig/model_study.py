@@ -173,11 +173,12 @@ def table_rows(results: list[CaseResult]) -> list[dict]:
 
 
 def write_table(rows: list[dict], csv_path: Path, markdown_path: Path) -> None:
-    with open(csv_path, "w", newline="") as handle:
+    with open(csv_path, "x", newline="") as handle:  # "x": never overwrite a file
         writer = csv.DictWriter(handle, fieldnames=TABLE_COLUMNS)
         writer.writeheader()
         writer.writerows(rows)
-    markdown_path.write_text(markdown_table(rows))
+    with open(markdown_path, "x", encoding="utf-8") as handle:
+        handle.write(markdown_table(rows))
 
 
 def markdown_table(rows: list[dict]) -> str:
@@ -232,8 +233,15 @@ def plot_case(result: CaseResult, path: Path) -> None:
         fontsize=10,
     )
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with open(path, "xb") as handle:  # "x": never overwrite a file
+        fig.savefig(handle, dpi=110, format="png")
     plt.close(fig)
+
+
+def figure_paths(out_dir: Path, presets: tuple[str, ...] = PRESETS) -> list[Path]:
+    """Every file `run_figures` writes: a PNG per case and preset, then the two tables."""
+    pngs = [out_dir / f"{case.key}_{preset}.png" for preset in presets for case in FIGURE_CASES]
+    return [*pngs, out_dir / "table.csv", out_dir / "table.md"]
 
 
 def run_figures(

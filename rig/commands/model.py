@@ -122,6 +122,8 @@ def run_pass(args) -> int:
         )
     if samples < 2:
         raise UsageError("--sample-rate is too low to take two samples of the pass")
+    if args.out is not None:
+        check_new_file(args.out)  # before the model runs: refused, nothing computed
     params = _parameters(args)
     profile = grating_profile(speed, args.periods)
     try:
@@ -164,6 +166,16 @@ def run_pass(args) -> int:
     return 0
 
 
+def check_new_file(path: Path) -> None:
+    """Refuse an --out that names anything already there: a file, a folder, a symlink
+    (also a dangling one, whose target would be created or replaced)."""
+    path = Path(path)
+    if path.exists() or path.is_symlink():
+        raise UsageError(f"--out: {str(path)!r} already exists; a command never overwrites a file")
+    if path.parent and not path.parent.is_dir():
+        raise UsageError(f"--out: folder {str(path.parent)!r} does not exist")
+
+
 def write_run_file(path: Path, sim, metrics) -> None:
     """NeXus-friendly HDF5: NXroot -> NXentry 'model_run' -> NXdata 'data' (eta2 vs t)."""
     import dataclasses
@@ -173,10 +185,14 @@ def write_run_file(path: Path, sim, metrics) -> None:
     from rig import __version__
 
     path = Path(path)
-    if path.parent and not path.parent.exists():
-        raise UsageError(f"--out: folder {str(path.parent)!r} does not exist")
+    check_new_file(path)
     try:
-        handle = h5py.File(path, "w")
+        # "x": exclusive create (O_EXCL), so a file or symlink made meanwhile is not replaced
+        handle = h5py.File(path, "x")
+    except FileExistsError:
+        raise UsageError(
+            f"--out: {str(path)!r} already exists; a command never overwrites a file"
+        ) from None
     except OSError as exc:
         raise UsageError(f"--out: cannot write {str(path)!r} ({exc})") from None
     with handle as f:
@@ -228,11 +244,18 @@ def write_run_file(path: Path, sim, metrics) -> None:
 
 # -- figures -----------------------------------------------------------------------------
 def run_figures(args) -> int:
+    from rig.model_study import figure_paths
     from rig.model_study import run_figures as make_figures
 
     out_dir: Path = args.out
     if out_dir.exists() and not out_dir.is_dir():
         raise UsageError(f"--out: {str(out_dir)!r} exists and is not a folder")
+    there = [p for p in figure_paths(out_dir) if p.exists() or p.is_symlink()]
+    if there:
+        raise UsageError(
+            f"--out: {str(out_dir)!r} already holds {there[0].name} (and {len(there) - 1} more "
+            "of the figures' files); a command never overwrites a file: give a new folder"
+        )
     try:
         result = make_figures(out_dir, progress=lambda line: print(line, file=sys.stderr))
     except OSError as exc:
