@@ -56,13 +56,13 @@ class FigureCase:
     @property
     def speed_label(self) -> str:
         v = self.speed_m_per_s
-        return f"{v * 1e3:g} mm/s" if v >= 1e-3 else f"{v * 1e6:g} um/s"
+        return f"{v * 1e3:g} mm/s" if v >= 1e-3 else f"{v * 1e6:g} µm/s"
 
 
 FIGURE_CASES: tuple[FigureCase, ...] = (
     FigureCase(
         "8", "stiff", 112e-6, 60.0,
-        paper_unmodified="model follows the 240 nm grating and fits the 112.5 um/s experiment",
+        paper_unmodified="model follows the 240 nm grating and fits the 112.5 µm/s experiment",
         paper_modified="(not in the paper: Fig. 8 has no air)",
     ),
     FigureCase(
@@ -184,7 +184,7 @@ def write_table(rows: list[dict], csv_path: Path, markdown_path: Path) -> None:
 def markdown_table(rows: list[dict]) -> str:
     header = (
         "| fig | lever | speed | preset | sensor | p (Pa) | peak (nm) | bounce (nm) | "
-        "max dev (nm) | out of contact (%) | longest flight (us) | settling (us) | events | "
+        "max dev (nm) | out of contact (%) | longest flight (µs) | settling (µs) | events | "
         "paper states |"
     )
     lines = [header, "|" + "---|" * 14]
@@ -226,7 +226,7 @@ def plot_case(result: CaseResult, path: Path) -> None:
         ax.set_title(title, fontsize=9, loc="left")
         ax.set_ylabel("nm")
         ax.grid(alpha=0.3)
-    axes[-1].set_xlabel("time (us)")
+    axes[-1].set_xlabel("time (µs)")
     fig.suptitle(
         f"Fig. {case.figure}: {case.cantilever} lever, {case.speed_label}, "
         f"preset '{result.preset}'",

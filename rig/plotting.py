@@ -19,6 +19,18 @@ def free_png_path(run_path: Path) -> Path:
     return candidate
 
 
+def _save(fig, png_path: Path) -> Path:
+    """Write the figure to a new file: "x" refuses an existing one (also one made by
+    another process since the name was chosen)."""
+    png_path = Path(png_path)
+    try:
+        with open(png_path, "xb") as handle:
+            fig.savefig(handle, dpi=110, format="png")
+    finally:
+        _pyplot().close(fig)
+    return png_path
+
+
 def _pyplot():
     import matplotlib
 
@@ -61,10 +73,7 @@ def plot_sweep(run_path: Path, png_path: Path) -> Path:
     ax2.legend(loc="upper left")
     if len(setpoints):
         ax1.set_xlim(left=min(0.0, float(np.nanmin(pressure)) - 0.5))
-    png_path = Path(png_path)
-    fig.savefig(png_path, dpi=110)
-    plt.close(fig)
-    return png_path
+    return _save(fig, png_path)
 
 
 def plot_scan(run_path: Path, png_path: Path) -> Path:
@@ -120,7 +129,4 @@ def plot_scan(run_path: Path, png_path: Path) -> Path:
         ax.set_ylabel("Y (µm)")
         ax.set_title(f"image, {pressure:g} Pa (each line's lower level at 0)")
         fig.colorbar(mesh, ax=ax, label="height (nm)")
-    png_path = Path(png_path)
-    fig.savefig(png_path, dpi=110)
-    plt.close(fig)
-    return png_path
+    return _save(fig, png_path)

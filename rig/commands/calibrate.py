@@ -267,8 +267,8 @@ def run_deflection_command(args) -> int:
         "deflection",
         outcome.result,
         outcome,
-        method=f"force curve on a hard sample: Z pushed {values['indent']:g} um and back at "
-        f"{values['speed']:g} um/s in contact; slope of pickup volts vs Z monitor",
+        method=f"force curve on a hard sample: Z pushed {values['indent']:g} µm and back at "
+        f"{values['speed']:g} µm/s in contact; slope of pickup volts vs Z monitor",
         sensitivity="in-contact",
     )
     return _report(args, record, outcome)
@@ -300,8 +300,8 @@ def run_stage_command(args) -> int:
         "stage",
         record_values,
         outcome,
-        method=f"grating line scan, {values['length']:g} um at {values['speed']:g} um/s, pitch "
-        f"in sensor units against the certified {values['pitch']:g} um; Y carried over",
+        method=f"grating line scan, {values['length']:g} µm at {values['speed']:g} µm/s, pitch "
+        f"in sensor units against the certified {values['pitch']:g} µm; Y carried over",
     )
     return _report(args, record, outcome)
 

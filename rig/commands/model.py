@@ -156,9 +156,9 @@ def run_pass(args) -> int:
     print(f"  bounce             {m.bounce_m * 1e9:10.3f} nm   (max eta2 - delta)")
     print(f"  max deviation      {m.max_deviation_m * 1e9:10.3f} nm   (max |y - delta|)")
     print(f"  out of contact     {100 * m.time_out_of_contact_fraction:10.3f} %")
-    print(f"  longest flight     {m.longest_flight_s * 1e6:10.3f} us")
+    print(f"  longest flight     {m.longest_flight_s * 1e6:10.3f} µs")
     settle = m.max_settling_s
-    settle_text = "does not settle" if math.isnan(settle) else f"{settle * 1e6:10.3f} us"
+    settle_text = "does not settle" if math.isnan(settle) else f"{settle * 1e6:10.3f} µs"
     print(f"  settling (max)     {settle_text}")
     print(f"  contact events     {m.contact_events:10d}")
     if args.out is not None:

@@ -62,7 +62,7 @@ def format_report(analysis: dict) -> str:
     header = (
         f"{'pass':>4} {'air':>7} {'step':>8} {'pitch':>8} {'out of':>9} {'flights':>7} "
         f"{'bounce':>7} {'max dev':>8} {'contact':>9}\n"
-        f"{'':>4} {'Pa':>7} {'nm':>8} {'um':>8} {'contact us':>9} {'':>7} {'nm':>7} "
+        f"{'':>4} {'Pa':>7} {'nm':>8} {'µm':>8} {'contact µs':>9} {'':>7} {'nm':>7} "
         f"{'nm':>8} {'':>9}"
     )
     rows.append(header)
@@ -87,14 +87,14 @@ def format_report(analysis: dict) -> str:
                 f"{'':>4} image of {img.get('lines', 0)} lines: step "
                 f"{img.get('step_height_nm', float('nan')):.2f} ± "
                 f"{img.get('step_height_uncertainty_nm', float('nan')):.2f} nm, pitch "
-                f"{img.get('pitch_um', float('nan')):.4f} um"
+                f"{img.get('pitch_um', float('nan')):.4f} µm"
             )
         back = p.get("first_retrace")
         if back and "error" not in back:
             lost = "LOST" if back.get("contact_lost") else "kept"
             rows.append(
                 f"{'':>4} retrace: step {_cell(back, 'step_height_nm')} nm, pitch "
-                f"{_cell(back, 'pitch_um', '8.4f')} um, bounce {_cell(back, 'bounce_nm', '7.1f')}"
+                f"{_cell(back, 'pitch_um', '8.4f')} µm, bounce {_cell(back, 'bounce_nm', '7.1f')}"
                 f" nm, contact {lost}"
             )
         truth = p.get("contact_truth")

@@ -1,4 +1,10 @@
-"""`rig show FILE`: a run file's summary, and its plot written next to it."""
+"""`rig show FILE...`: each run file's summary, and a plot of it.
+
+The plot never replaces a file: it is `<run>-show.png` (or `-show-2.png`, ...) beside the
+run file, or in the folder `--out` names, so the run's own plot stays as the run left it.
+The summary is printed before the plot is drawn: a folder the plot cannot be written to
+costs the plot, not the summary.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +12,8 @@ import json
 import sys
 from pathlib import Path
 
-from rig.errors import UsageError
+from rig.errors import RunFailed, UsageError
+from rig.runfile_open import DamagedRunFile, open_run_file
 
 SUMMARY_ATTRS = (
     "format",
@@ -24,45 +31,53 @@ SUMMARY_ATTRS = (
     "seed",
     "config_source",
 )
+SCAN_PROTOCOLS = ("grating-scan", "calibrate-stage")
 
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser("show", help="summarise a run file and write its plot")
-    parser.add_argument("file", type=Path, help="an .h5 run file")
+    parser = subparsers.add_parser("show", help="summarise run files and plot them")
+    parser.add_argument("files", type=Path, nargs="+", metavar="FILE", help=".h5 run files")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
     parser.add_argument("--no-plot", action="store_true", help="do not write the PNG")
+    parser.add_argument(
+        "--out", type=Path, default=None, help="folder for the plots [beside each run file]"
+    )
     parser.set_defaults(func=run)
 
 
 def read_summary(path: Path) -> dict:
-    import h5py
-
-    if not path.is_file():
-        raise UsageError(f"{path} is not a file")
-    try:
-        # SWMR read: works while a sweep is still writing, and on a file whose writer died
-        f = h5py.File(path, "r", libver="latest", swmr=True)
-    except OSError as exc:
-        raise UsageError(f"{path} is not a readable HDF5 file ({exc})") from None
-    with f:
+    """The run file's attributes, raw stream lengths, step table and analysis, as plain
+    values. A damaged or malformed file is one UsageError naming the file."""
+    with open_run_file(path) as f:
         if f.attrs.get("format") != "afm-rig-run":
             raise UsageError(f"{path} is not an afm-rig run file (no format = afm-rig-run)")
-        summary = {k: _plain(f.attrs[k]) for k in SUMMARY_ATTRS if k in f.attrs}
-        daq = f["entry/daq"]
-        summary["raw_samples_per_channel"] = {name: int(d.shape[0]) for name, d in daq.items()}
-        summary["sample_rate_hz"] = float(daq.attrs["sample_rate_hz"])
-        steps = f.get("entry/steps")
-        if steps is not None:
-            columns = {name: d[()] for name, d in steps.items()}
-            count = len(next(iter(columns.values()))) if columns else 0
-            summary["steps"] = [
-                {name: _plain(values[i]) for name, values in columns.items()} for i in range(count)
-            ]
-        summary["file_size_bytes"] = path.stat().st_size
-        if "analysis_json" in f.attrs:
-            import json as _json
+        try:
+            return _summary(f, path)
+        except (KeyError, AttributeError, TypeError, ValueError, IndexError, OSError) as exc:
+            # a file that says afm-rig-run but lacks its layout: name what is wrong
+            raise DamagedRunFile(f"{path} is a malformed afm-rig run file: {_what(exc)}") from None
 
-            summary["analysis"] = _json.loads(f.attrs["analysis_json"])
+
+def _what(exc: Exception) -> str:
+    text = str(exc).strip("'\"") or type(exc).__name__
+    return text.replace("Unable to synchronously open object ", "")
+
+
+def _summary(f, path: Path) -> dict:
+    summary = {k: _plain(f.attrs[k]) for k in SUMMARY_ATTRS if k in f.attrs}
+    daq = f["entry/daq"]
+    summary["raw_samples_per_channel"] = {name: int(d.shape[0]) for name, d in daq.items()}
+    summary["sample_rate_hz"] = float(daq.attrs["sample_rate_hz"])
+    steps = f.get("entry/steps")
+    if steps is not None:
+        columns = {name: d[()] for name, d in steps.items()}
+        count = len(next(iter(columns.values()))) if columns else 0
+        summary["steps"] = [
+            {name: _plain(values[i]) for name, values in columns.items()} for i in range(count)
+        ]
+    summary["file_size_bytes"] = path.stat().st_size
+    if "analysis_json" in f.attrs:
+        summary["analysis"] = json.loads(f.attrs["analysis_json"])
     return summary
 
 
@@ -80,41 +95,84 @@ def _plain(value):
     return value
 
 
-def run(args) -> int:
+def plot_path(run_path: Path, out: Path | None) -> Path:
+    """A new PNG name for `rig show`'s plot: never the run's own `<run>.png`."""
+    from rig.plotting import free_png_path
+
+    folder = Path(out) if out is not None else Path(run_path).parent
+    return free_png_path(folder / f"{Path(run_path).stem}-show.h5")
+
+
+def write_plot(run_path: Path, summary: dict, out: Path | None) -> Path | None:
+    from rig.plotting import plot_scan, plot_sweep
+
+    if "steps" in summary:
+        plot = plot_sweep
+    elif summary.get("protocol", "") in SCAN_PROTOCOLS:
+        plot = plot_scan
+    else:
+        return None
+    if out is not None and not Path(out).is_dir():
+        raise UsageError(f"--out {out} is not a folder")
+    png = plot_path(run_path, out)
+    try:
+        return plot(run_path, png)
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+        raise RunFailed(f"the plot of {run_path} could not be written to {png}: {reason}") from None
+    except (KeyError, AttributeError, TypeError, ValueError, IndexError) as exc:
+        raise DamagedRunFile(f"{run_path} is a malformed afm-rig run file: {_what(exc)}") from None
+
+
+def format_summary(summary: dict) -> str:
+    """The summary as text for people: one value per line, then the step or scan table."""
     from rig.commands.sweep import format_table
 
-    summary = read_summary(args.file)
-    png = None
-    protocol = summary.get("protocol", "")
-    if not args.no_plot and "steps" in summary:
-        from rig.plotting import free_png_path, plot_sweep
-
-        png = plot_sweep(args.file, free_png_path(args.file))
-        summary["plot"] = str(png)
-    elif not args.no_plot and protocol in ("grating-scan", "calibrate-stage"):
-        from rig.plotting import free_png_path, plot_scan
-
-        png = plot_scan(args.file, free_png_path(args.file))
-        summary["plot"] = str(png)
-    if args.json:
-        print(json.dumps(summary, indent=2))
-        return 0
+    lines = []
     for key in SUMMARY_ATTRS:
         if key in summary and summary[key] not in ("", None):
-            print(f"{key:>18}: {summary[key]}")
+            lines.append(f"{key:>18}: {summary[key]}")
     rate = summary["sample_rate_hz"]
     for name, count in summary["raw_samples_per_channel"].items():
-        print(f"{'raw':>18}: {name}: {count} samples ({count / rate:.3f} s at {rate:g} S/s)")
-    print(f"{'file size':>18}: {summary['file_size_bytes'] / 1e6:.1f} MB")
+        lines.append(f"{'raw':>18}: {name}: {count} samples ({count / rate:.3f} s at {rate:g} S/s)")
+    lines.append(f"{'file size':>18}: {summary['file_size_bytes'] / 1e6:.1f} MB")
     if summary.get("steps"):
         steps = [
             {k: (float("nan") if v is None else v) for k, v in s.items()} for s in summary["steps"]
         ]
-        print(format_table(steps))
+        lines.append(format_table(steps))
     if summary.get("analysis"):
         from rig.commands.scan import format_report
 
-        print(format_report(summary["analysis"]))
-    if png:
-        print(f"plot: {png}", file=sys.stderr)
-    return 0
+        lines.append(format_report(summary["analysis"]))
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    if args.out is not None and not args.out.is_dir():
+        raise UsageError(f"--out {args.out} is not a folder")
+    summaries = []
+    for path in args.files:
+        summaries.append((path, read_summary(path)))  # every file read before any output
+    failed = []
+    documents = []
+    for i, (path, summary) in enumerate(summaries):
+        if not args.json:
+            if len(summaries) > 1:
+                print(f"{'' if i == 0 else chr(10)}== {path}")
+            print(format_summary(summary), flush=True)
+        if not args.no_plot:
+            try:
+                png = write_plot(path, summary, args.out)
+            except RunFailed as exc:
+                failed.append(str(exc))
+                print(f"rig: {exc}", file=sys.stderr)
+                png = None
+            if png:
+                summary["plot"] = str(png)
+                if not args.json:
+                    print(f"plot: {png}", file=sys.stderr)
+        documents.append(summary)
+    if args.json:
+        print(json.dumps(documents[0] if len(documents) == 1 else documents, indent=2))
+    return 1 if failed else 0
