@@ -6,8 +6,8 @@ Layout (docs/run-file.md is the full description):
                            status, error, started_at, finished_at, software_version,
                            git_commit, config_toml, config_json, calibration_json, ...
     /entry                 NXentry, @default -> the protocol's main plot
-    /entry/daq/<channel>   raw samples at the full rate as int16 ADC codes
-                           (volts = code * scale_factor + add_offset)
+    /entry/daq/<channel>   raw samples at the full rate as int16 ADC codes, units
+                           "counts" (volts = code * scale_factor + add_offset)
     /entry/control/...     the control log at loop rate (NXdata: pressure vs time)
     /entry/steps/...       one row per protocol step (sweeps)
     /entry/<plot>          NXdata linking step columns (e.g. deflection vs pressure)
@@ -153,13 +153,7 @@ class RunFileWriter:
                 # uncompressed: noise-dominated codes gain < 2x from gzip, at a cost of
                 # half the simulated sweep's speed, and any HDF5 reader opens them
             )
-            d.attrs["units"] = "V"
-            d.attrs["scale_factor"] = channel.code_width_v
-            d.attrs["add_offset"] = 0.0
-            d.attrs["sample_rate_hz"] = self.sample_rate_hz
-            d.attrs["physical_channel"] = channel.physical_channel
-            d.attrs["range_v"] = [-channel.half_range_v, channel.half_range_v]
-            d.attrs["description"] = "16-bit ADC codes; volts = code * scale_factor + add_offset"
+            _raw_code_attrs(d, channel, self.sample_rate_hz)
         for table, columns in self.tables.items():
             group = entry.create_group(table)
             group.attrs["NX_class"] = "NXcollection"
@@ -184,6 +178,7 @@ class RunFileWriter:
                 group[f"{plot.signal}_errors"] = table[plot.errors]
         if self.layout_hook is not None:
             self.layout_hook(entry)
+        _every_group_has_a_class(f)
         f.swmr_mode = True
         self._last_flush = time.monotonic()
 
@@ -300,6 +295,43 @@ class RunFileWriter:
                 for key, value in (extra_attrs or {}).items():
                     f.attrs[key] = value
                 f["entry"].create_dataset("end_time", data=f.attrs["finished_at"])
+
+
+def _raw_code_attrs(d: h5py.Dataset, channel: RawChannel, sample_rate_hz: float) -> None:
+    """Say, in the words of each kind of reader, that the values are codes, not volts.
+
+    NeXus readers (h5web, silx, nexusformat) show `units` and `long_name`: the stored unit
+    is "counts" and the name says how to get volts. CF readers (xarray, netCDF tools)
+    unpack `scale_factor` and `add_offset` themselves; CF would put the unpacked unit in
+    `units`, which would label raw codes "V" in every NeXus viewer, so the volts' unit is
+    in `unpacked_units` instead.
+    """
+    volts_per_code = channel.code_width_v
+    d.attrs["units"] = "counts"
+    d.attrs["long_name"] = (
+        f"{channel.name}: 16-bit ADC codes (volts = code x {volts_per_code:.6g} V)"
+    )
+    d.attrs["scale_factor"] = volts_per_code
+    d.attrs["add_offset"] = 0.0
+    d.attrs["unpacked_units"] = "V"
+    d.attrs["volts_per_code"] = volts_per_code
+    d.attrs["sample_rate_hz"] = sample_rate_hz
+    d.attrs["physical_channel"] = channel.physical_channel
+    d.attrs["range_v"] = [-channel.half_range_v, channel.half_range_v]
+    d.attrs["description"] = (
+        "raw 16-bit ADC codes, not volts: volts = code * scale_factor + add_offset"
+    )
+
+
+def _every_group_has_a_class(f: h5py.File) -> None:
+    """NeXus needs an NX_class on every group; a protocol's own groups without one
+    (e.g. entry/scan) hold other groups and tables, i.e. they are NXcollections."""
+
+    def visit(_name: str, obj) -> None:
+        if isinstance(obj, h5py.Group) and "NX_class" not in obj.attrs:
+            obj.attrs["NX_class"] = "NXcollection"
+
+    f.visititems(visit)
 
 
 def json_attr(value: Any) -> str:

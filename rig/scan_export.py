@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import h5py
@@ -26,6 +27,7 @@ def export_scan_gwy(run_path: Path, gwy_path: Path) -> list[Path]:
 
     written = []
     with h5py.File(run_path, "r", libver="latest", swmr=True) as f:
+        parameters = json.loads(f.attrs.get("protocol_parameters_json", "{}"))
         scan = f["entry/scan"]
         groups = sorted(k for k in scan if k.startswith("pass"))
         pressures = tuple(float(scan[g].attrs["effective_pressure_pa"]) for g in groups)
@@ -48,12 +50,23 @@ def export_scan_gwy(run_path: Path, gwy_path: Path) -> list[Path]:
                     "run_uid": str(f.attrs["run_uid"]),
                     "run_file": str(Path(run_path).resolve()),
                     "protocol": str(f.attrs["protocol"]),
-                    "effective_pressure_pa": f"{pressure:g}",
+                    "effective_pressure_pa": float(pressure),
                     "started_at": str(f.attrs["started_at"]),
                     "software_version": str(f.attrs["software_version"]),
+                    # the scan's parameters, numbers as numbers (names carry the units)
+                    **{f"scan_{name}": _meta_value(v) for name, v in parameters.items()},
                 },
                 x_offset_m=(x[0] - pitch_x / 2) * 1e-6,
                 y_offset_m=(y[0] - pitch_y / 2) * 1e-6,
             )
             written.append(path)
     return written
+
+
+def _meta_value(value) -> str | int | float:
+    """Numbers stay numbers (written so they read back exactly); flags and names as text."""
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, int | float):
+        return value
+    return str(value)

@@ -129,8 +129,8 @@ def test_gwy_refuses_an_existing_file_and_bad_input(tmp_path):
         export_gwy(tmp_path / "a.gwy", np.full((2, 2), np.nan), 1e-6, 1e-6, "Height", {})
     with pytest.raises(ValueError, match="positive length"):
         export_gwy(tmp_path / "b.gwy", np.zeros((2, 2)), 0.0, 1e-6, "Height", {})
-    with pytest.raises(ValueError, match="strings to strings"):
-        export_gwy(tmp_path / "c.gwy", np.zeros((2, 2)), 1e-6, 1e-6, "Height", {"n": 3})
+    with pytest.raises(ValueError, match="text or numbers"):
+        export_gwy(tmp_path / "c.gwy", np.zeros((2, 2)), 1e-6, 1e-6, "Height", {"n": [3]})
     assert not any((tmp_path / n).exists() for n in ("a.gwy", "b.gwy", "c.gwy"))
 
 

@@ -57,7 +57,11 @@ def test_raw_streams_hold_every_sample(default_sweep):
             d = f["entry/daq"][name]
             assert d.shape == (expected,)
             assert d.dtype == np.int16
-            assert d.attrs["units"] == "V" and d.attrs["sample_rate_hz"] == 200_000.0
+            assert (
+                d.attrs["units"] == "counts"
+                and d.attrs["unpacked_units"] == "V"
+                and d.attrs["sample_rate_hz"] == 200_000.0
+            )
     assert control_end_s == pytest.approx(default_sweep.simulated_time_s)
 
 

@@ -2,7 +2,10 @@
 
 Layout (hardware.md §6): a GwyContainer holding channel 0 at '/0/data' (a GwyDataField:
 xres, yres, xreal, yreal, xoff, yoff, heights in a row-major yres x xres array, units 'm'),
-its title at '/0/data/title', metadata strings in a GwyContainer at '/0/meta', and, when
+its title at '/0/data/title', metadata strings in a GwyContainer at '/0/meta' (each marked
+as a string: gwyfile would store a one-character string such as "0" as a char, which reads
+back as the number 48; numbers are written as the shortest text that reads back exactly,
+`repr(float)`), and, when
 non-finite pixels had to be replaced (.gwy doubles must be finite), a mask channel at
 '/0/mask' (1 where a pixel was NaN/inf and now holds the mean of the finite pixels).
 An existing file is never overwritten.
@@ -28,7 +31,7 @@ def export_gwy(
     x_size_m: float,
     y_size_m: float,
     title: str,
-    metadata: dict[str, str],
+    metadata: dict[str, str | int | float],
     mask: np.ndarray | None = None,
     *,
     x_offset_m: float = 0.0,
@@ -62,9 +65,16 @@ def export_gwy(
             )
         marked |= mask
     data = np.where(bad, float(np.mean(image[~bad])), image)
+    meta_text: dict[str, str] = {}
     for key, value in metadata.items():
-        if not isinstance(key, str) or not isinstance(value, str):
-            raise ValueError(f"metadata must map strings to strings; {key!r}: {value!r} does not")
+        if not isinstance(key, str) or isinstance(value, bool):
+            raise ValueError(f"metadata must map names to text or numbers; {key!r}: {value!r}")
+        if isinstance(value, int | float | np.floating | np.integer):
+            meta_text[key] = repr(float(value)) if isinstance(value, float) else str(value)
+        elif isinstance(value, str):
+            meta_text[key] = value
+        else:
+            raise ValueError(f"metadata must map names to text or numbers; {key!r}: {value!r}")
     if target.exists():
         raise GwyFileExistsError(f"{target} already exists; .gwy export never overwrites a file")
 
@@ -80,8 +90,9 @@ def export_gwy(
     )
     container["/0/data/title"] = str(title)
     meta = GwyContainer()
-    for key, value in metadata.items():
+    for key, value in meta_text.items():
         meta[key] = value
+        meta.typecodes[key] = "s"  # Gwyddion's metadata are strings; never a char
     container["/0/meta"] = meta
     if marked.any():
         container["/0/mask"] = GwyDataField(
