@@ -11,6 +11,7 @@ import sys
 from functools import lru_cache
 
 from rig.errors import UsageError
+from rig.unit_table import convert
 
 
 @lru_cache(maxsize=1)
@@ -27,6 +28,10 @@ def to_unit(text: str | float | int, unit: str, *, name: str) -> float:
     read as 20 Pa by one person and 20 kPa by another. `name` is the option or config key the
     value came from; it starts the error message.
     """
+    if isinstance(text, str):
+        fast = convert(text.replace("µ", "u").replace("μ", "u"), unit)
+        if fast is not None:
+            return _usable(fast, text, unit, name)
     registry = _registry()
     target = registry.Unit(unit)
     if isinstance(text, bool):
