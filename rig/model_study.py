@@ -31,6 +31,10 @@ FIGURE_PERIODS = 3
 MIN_SAMPLE_RATE_HZ = 200e3  # the DAQ's rate
 SAMPLES_PER_PERIOD = 1000  # enough to draw a 20 nm fall at any of the paper's speeds
 GRATING_PITCH_M = 2e-6
+GRATING_HEIGHT_NM = 240.0
+FOLLOWS_FRACTION = 0.8
+"""A response whose peak is at least this share of the step follows the grating; the
+tuned preset's 10/11 (218 nm) does, the paper preset's 21 nm does not."""
 
 
 @dataclass(frozen=True)
@@ -62,7 +66,8 @@ class FigureCase:
 FIGURE_CASES: tuple[FigureCase, ...] = (
     FigureCase(
         "8", "stiff", 112e-6, 60.0,
-        paper_unmodified="model follows the 240 nm grating and fits the 112.5 µm/s experiment",
+        paper_unmodified="the paper's model follows the 240 nm grating and fits the "
+        "112.5 µm/s experiment",
         paper_modified="(not in the paper: Fig. 8 has no air)",
     ),
     FigureCase(
@@ -134,8 +139,22 @@ def run_case(
 TABLE_COLUMNS = (
     "figure", "cantilever", "speed", "preset", "sensor", "pressure_pa", "peak_nm", "bounce_nm",
     "max_deviation_nm", "out_of_contact_percent", "longest_flight_us", "max_settling_us",
-    "contact_events", "paper_states",
+    "contact_events", "model_shows", "paper_states",
 )  # fmt: skip
+
+
+def model_shows(m: Metrics) -> str:
+    """What this model's response does, in words, from its metrics: the one sentence the
+    table and the figure both print, so they cannot disagree."""
+    peak_nm = m.peak_m * 1e9
+    follows = peak_nm >= FOLLOWS_FRACTION * GRATING_HEIGHT_NM
+    verdict = "follows the grating" if follows else "does not follow the grating"
+    text = f"{verdict}: peak {peak_nm:.0f} nm of {GRATING_HEIGHT_NM:.0f} nm"
+    percent = 100 * m.time_out_of_contact_fraction
+    if percent > 0:
+        shown = f"{percent:.1f} %" if percent >= 0.05 else "< 0.1 %"
+        text += f"; out of contact {shown} of the time"
+    return text
 
 
 def _fmt(value: float, digits: int = 1) -> str:
@@ -166,6 +185,7 @@ def table_rows(results: list[CaseResult]) -> list[dict]:
                     "longest_flight_us": _fmt(m.longest_flight_s * 1e6, 2),
                     "max_settling_us": _fmt(m.max_settling_s * 1e6, 2),
                     "contact_events": str(m.contact_events),
+                    "model_shows": model_shows(m),
                     "paper_states": paper,
                 }
             )
@@ -185,9 +205,9 @@ def markdown_table(rows: list[dict]) -> str:
     header = (
         "| fig | lever | speed | preset | sensor | p (Pa) | peak (nm) | bounce (nm) | "
         "max dev (nm) | out of contact (%) | longest flight (µs) | settling (µs) | events | "
-        "paper states |"
+        "this model shows | the paper states |"
     )
-    lines = [header, "|" + "---|" * 14]
+    lines = [header, "|" + "---|" * len(TABLE_COLUMNS)]
     for row in rows:
         lines.append("| " + " | ".join(row[c] for c in TABLE_COLUMNS) + " |")
     notes = (
@@ -202,19 +222,30 @@ def markdown_table(rows: list[dict]) -> str:
 # -- the figures -------------------------------------------------------------------------
 def plot_case(result: CaseResult, path: Path) -> None:
     """The paper's layout: excitation, unmodified sensor, modified sensor (stacked)."""
-    import matplotlib
+    from rig.plotting import save_png
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    save_png(case_figure(result), path)  # a new file: never overwrites
+
+
+def case_figure(result: CaseResult):
+    """The figure of one case; each response panel's title is the table's `model_shows`."""
+    from rig.plotting import new_figure
 
     case = result.case
-    panels = [("excitation delta", None), ("unmodified sensor, 0 Pa", result.unmodified)]
+    panels = [
+        ("excitation delta", None, None),
+        ("unmodified sensor, 0 Pa", result.unmodified, result.unmodified_metrics),
+    ]
     if case.show_modified:
-        panels.append((f"modified sensor, {case.air_pressure_pa:g} Pa", result.modified))
-    fig, axes = plt.subplots(len(panels), 1, sharex=True, figsize=(7.0, 1.9 * len(panels) + 0.8))
+        panels.append(
+            (f"modified sensor, {case.air_pressure_pa:g} Pa", result.modified,
+             result.modified_metrics)
+        )  # fmt: skip
+    fig = new_figure(figsize=(9.0, 1.9 * len(panels) + 0.8))
+    axes = fig.subplots(len(panels), 1, sharex=True)
     sim0 = result.unmodified
     t_us = sim0.t_s * 1e6
-    for ax, (title, sim) in zip(axes, panels, strict=True):
+    for ax, (title, sim, metrics) in zip(axes, panels, strict=True):
         ax.plot(t_us, sim0.delta_m * 1e9, color="0.6", lw=0.9, label="excitation")
         if sim is not None:
             ax.plot(sim.t_s * 1e6, sim.response_m * 1e9, color="C0", lw=1.1, label="response y")
@@ -222,8 +253,10 @@ def plot_case(result: CaseResult, path: Path) -> None:
             if free.any():
                 y = np.where(free, sim.response_m * 1e9, np.nan)
                 ax.plot(sim.t_s * 1e6, y, color="C3", lw=1.1, label="out of contact")
-            ax.legend(loc="upper right", fontsize=7)
-        ax.set_title(title, fontsize=9, loc="left")
+            ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)  # off the data
+        if metrics is not None:
+            title = f"{title}: {model_shows(metrics)}"  # the table's words
+        ax.set_title(title, fontsize=8.5, loc="left")
         ax.set_ylabel("nm")
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("time (µs)")
@@ -232,10 +265,7 @@ def plot_case(result: CaseResult, path: Path) -> None:
         f"preset '{result.preset}'",
         fontsize=10,
     )
-    fig.tight_layout()
-    with open(path, "xb") as handle:  # "x": never overwrite a file
-        fig.savefig(handle, dpi=110, format="png")
-    plt.close(fig)
+    return fig
 
 
 def figure_paths(out_dir: Path, presets: tuple[str, ...] = PRESETS) -> list[Path]:

@@ -42,6 +42,10 @@ def save_png(fig, png_path: Path) -> Path:
 
 def plot_sweep(run_path: Path, png_path: Path) -> Path:
     """Two panels: displacement vs pressure (the Fig. 7 view) and the pressure trace."""
+    return save_png(sweep_figure(run_path), png_path)
+
+
+def sweep_figure(run_path: Path):
     with h5py.File(run_path, "r", libver="latest", swmr=True) as f:
         steps = f["entry/steps"]
         pressure = steps["mean_pressure_kpa"][()]
@@ -80,7 +84,7 @@ def plot_sweep(run_path: Path, png_path: Path) -> Path:
     ax2.legend(handles + twin_handles, labels + twin_labels, loc="upper left")
     if len(setpoints):
         ax1.set_xlim(left=min(0.0, float(np.nanmin(pressure)) - 0.5))
-    return save_png(fig, png_path)
+    return fig
 
 
 def plot_scan(run_path: Path, png_path: Path) -> Path:

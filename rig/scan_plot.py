@@ -120,6 +120,11 @@ def _zoom_window(passes: list[ScanPass]) -> tuple[float, float, str]:
 
 
 def plot_scan(run_path: Path, png_path: Path) -> Path:
+    return save_png(scan_figure(run_path), png_path)
+
+
+def scan_figure(run_path: Path):
+    """The figure described above, for a scan run file."""
     with h5py.File(run_path, "r", libver="latest", swmr=True) as f:
         passes = read_passes(f)
         title = _title(f, passes)
@@ -174,7 +179,7 @@ def plot_scan(run_path: Path, png_path: Path) -> Path:
                 shrink=0.8 if flat else 0.9, aspect=40 if flat else 20,
             )  # fmt: skip
         row += 1
-    return save_png(fig, png_path)
+    return fig
 
 
 def _image_height_in(p: ScanPass, columns: int) -> float:
