@@ -40,8 +40,21 @@ def save_png(fig, png_path: Path) -> Path:
     return png_path
 
 
+def prepare() -> None:
+    """Start loading the plotting code in a helper process while a run goes on."""
+    from rig import plot_worker
+
+    plot_worker.start()
+
+
 def plot_sweep(run_path: Path, png_path: Path) -> Path:
-    """Two panels: displacement vs pressure (the Fig. 7 view) and the pressure trace."""
+    """Two panels: displacement vs pressure (the Fig. 7 view) and the pressure trace.
+    Drawn by the helper process when `prepare()` started one."""
+    from rig import plot_worker
+
+    drawn = plot_worker.draw("sweep", run_path, png_path)
+    if drawn is not None:
+        return drawn
     return save_png(sweep_figure(run_path), png_path)
 
 

@@ -100,7 +100,7 @@ def _json_safe(value):
 
 
 def run(args) -> int:
-    from rig.plotting import free_png_path, plot_sweep
+    from rig.plotting import free_png_path, plot_sweep, prepare
     from rig.sweep_run import run_sweep
 
     values = parse_all(
@@ -108,6 +108,7 @@ def run(args) -> int:
         {p.name: getattr(args, p.name) for p in pressure_sweep.PARAMETERS},
     )
     config = load_config(args.config)
+    prepare()  # matplotlib loads in a helper process while the sweep runs
     outcome = run_sweep(
         config,
         values,
