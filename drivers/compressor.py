@@ -1,6 +1,6 @@
 """The micro-compressor: a drive level from the controller -> a PWM duty at the pump.
 
-A diaphragm pump does not turn below a stall duty (hardware.md §3), so the controller's
+A diaphragm pump does not turn below a stall duty (docs/references.md §6), so the controller's
 drive 0..1 is mapped onto [stall, max] with 0 meaning off. The controller then sees a
 plant without a dead band, and the maximum duty is a hard limit the controller cannot pass.
 """

@@ -1,9 +1,9 @@
 """The NXP MPXV5050GP gauge pressure sensor (0-50 kPa), read through two analog inputs.
 
-Datasheet transfer function (hardware.md §1): Vout = Vs (0.018 P/kPa + 0.04). The output
+Datasheet transfer function (docs/references.md §3): Vout = Vs (0.018 P/kPa + 0.04). The output
 is ratiometric, so the supply Vs is measured on its own channel and the pressure is taken
 from Vout / Vs: supply drift cancels. The fault thresholds are the engineering rules of
-hardware.md §1, scaled with the measured supply where they are ratiometric.
+docs/references.md §3, scaled with the measured supply where they are ratiometric.
 """
 
 from __future__ import annotations

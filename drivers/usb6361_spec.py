@@ -1,6 +1,6 @@
 """Facts about the NI USB-6361 that both its driver and its simulations must agree on.
 
-Sources: reference/nidaqmx.md §4 (X Series User Manual table 4-5, labscript capability
+Sources: docs/references.md §4 (X Series User Manual table 4-5, labscript capability
 files). The range list and the 16-bit resolution are marked unconfirmed there: check them
 against the device (`rig devices` prints what the device reports).
 """

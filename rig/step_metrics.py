@@ -1,4 +1,4 @@
-"""Step-response metrics by the usual conventions (hardware.md §7; IEC 60050-351).
+"""Step-response metrics by the usual conventions (docs/references.md §9; IEC 60050-351).
 
 * rise time: from 10 % to 90 % of the change, crossings interpolated linearly;
 * overshoot: the largest excursion beyond the final value, in % of the change;

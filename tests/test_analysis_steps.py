@@ -1,6 +1,6 @@
 """Reference profile, step height and pitch on synthetic grating lines with known answers.
 
-Synthetic lines are the reference grating itself (model-spec.md geometry) sampled at the
+Synthetic lines are the reference grating itself (docs/references.md §2 geometry) sampled at the
 DAQ rate of 200 kS/s at the scan speeds of the paper, plus Gaussian noise of 1 nm rms (the
 simulated pickup's noise, docs/simulated-world.md), with known offset, tilt, pitch, height.
 """
@@ -33,7 +33,7 @@ def line(speed_m_per_s, length_m, reference, *, noise_m=NOISE_M, seed=0):
 
 
 def test_reference_profile_matches_the_period_of_model_spec():
-    # model-spec.md: mid-trench start, half trench 405 nm, rise 170, plateau 1000, fall 20
+    # docs/references.md §2: mid-trench start, half trench 405 nm, rise 170, plateau 1000, fall 20
     ref = GratingReference()
     x = np.array([0.0, 405e-9, 490e-9, 575e-9, 1575e-9, 1585e-9, 1595e-9, 2000e-9, 2490e-9])
     expected = np.array([0.0, 0.0, 120e-9, 240e-9, 240e-9, 120e-9, 0.0, 0.0, 120e-9])

@@ -129,3 +129,10 @@ def test_in_a_read_only_folder_the_summary_comes_before_the_plot_fails(sweep_fil
     assert done.returncode == 1
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and "plot" in lines[0] and "Traceback" not in done.stderr
+
+
+def test_devices_report_is_text_for_people():
+    done = run_rig("devices")
+    assert done.returncode == 0, done.stderr
+    assert "{" not in done.stdout and "[" not in done.stdout  # no raw dicts or lists
+    assert "  wiring:\n    pressure_sensor_output: Dev1/ai0" in done.stdout

@@ -1,4 +1,4 @@
-"""Assembly of eq. 2 against the printed matrices and closed forms (model-spec.md, Checks)."""
+"""Assembly of eq. 2 against the printed matrices, closed forms (docs/references.md §2: checks)."""
 
 import numpy as np
 import pytest
@@ -77,7 +77,7 @@ def test_free_tip_stiffness_is_6ei_over_l1_cubed_plus_l2_cubed(cantilever):
     params = CantileverParameters.preset(cantilever, "paper")
     ei = params.bending_stiffness_n_m2
     l1, l2 = params.element_lengths_m
-    # model-spec.md: for A12 as printed (twice the Hessian, no rigid-body term)
+    # docs/references.md §2: for A12 as printed (twice the Hessian, no rigid-body term)
     assert params.free_tip_stiffness_n_per_m == pytest.approx(6 * ei / (l1**3 + l2**3), rel=1e-12)
 
 
@@ -94,7 +94,7 @@ def test_corrected_beam_has_the_euler_bernoulli_tip_stiffness(cantilever):
 def test_eigenfrequencies_against_table_1_as_model_spec_states():
     stiff = eigen_summary(CantileverParameters.preset("stiff", "paper"))
     soft = eigen_summary(CantileverParameters.preset("soft", "paper"))
-    # model-spec.md: several percent off 320 kHz (stiff), about 20 % off 13 kHz (soft)
+    # docs/references.md §2: several percent off 320 kHz (stiff), about 20 % off 13 kHz (soft)
     stiff_error = stiff.free_frequencies_hz[0] / 320e3 - 1
     soft_error = soft.free_frequencies_hz[0] / 13e3 - 1
     assert -0.10 < stiff_error < -0.03

@@ -1,4 +1,4 @@
-"""The exact integrator against closed forms (model-spec.md, Checks).
+"""The exact integrator against closed forms (docs/references.md §2, Checks).
 
 Each test states the physics, the expected value and where its tolerance comes from.
 """
@@ -123,9 +123,9 @@ def test_free_release_from_a_static_preload_decays_as_exp_minus_t_over_alpha(can
         expected += basis.shapes[2, j] * xi
     assert np.allclose(sim.eta2_m, expected, rtol=1e-9, atol=1e-12 * abs(q0[2]))
 
-    # 2) model-spec.md: B = alpha C makes it creep back as exp(-t/alpha). Inertia corrects the
-    # slow rate by 1/(alpha w1)^2: 3e-7 (stiff), 1.2e-4 (soft), so over t <= 5 alpha the
-    # relative deviation stays below 5 * that.
+    # 2) docs/references.md §2: B = alpha C makes it creep back as exp(-t/alpha). Inertia
+    # corrects the slow rate by 1/(alpha w1)^2: 3e-7 (stiff), 1.2e-4 (soft), so over
+    # t <= 5 alpha the relative deviation stays below 5 * that.
     w1 = np.sqrt(basis.omega_squared_rad2_per_s2[0])
     tolerance = 5 * 5 / (alpha * w1) ** 2
     window = (sim.t_s > 1e-6) & (sim.t_s <= 5 * alpha)

@@ -11,7 +11,7 @@ from sim_backends.cantilever.profile import grating_edge_times_s
 def test_grating_rise_fall_and_period_timing(speed):
     profile = grating_profile(speed, periods=2)
     period = 2e-6 / speed
-    # model-spec.md: half trench 405 nm, rise over 170 nm, plateau 1000 nm, fall over 20 nm
+    # docs/references.md §2: half trench 405 nm, rise over 170 nm, plateau 1000 nm, fall over 20 nm
     expected_kinks = np.array([405, 575, 1575, 1595]) * 1e-9 / speed
     kinks = profile.kink_times_s()
     assert np.allclose(kinks, np.concatenate([expected_kinks, expected_kinks + period]), rtol=1e-13)

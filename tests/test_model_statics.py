@@ -1,4 +1,4 @@
-"""Static solutions and the air force against closed forms (model-spec.md, Checks)."""
+"""Static solutions and the air force against closed forms (docs/references.md §2, Checks)."""
 
 import numpy as np
 import pytest
@@ -18,7 +18,7 @@ def test_static_contact_deflection(cantilever, preset, delta_m):
         params.clamping_force_n,
     )
     state = params.static_contact_state(delta_m)
-    # model-spec.md: eta2 = (k0 delta - F2) / (k0 + K_tip); tolerance is round-off
+    # docs/references.md §2: eta2 = (k0 delta - F2) / (k0 + K_tip); tolerance is round-off
     assert state.tip_deflection_m == pytest.approx((k0 * delta_m - f2) / (k0 + k_tip), rel=1e-10)
     # compressive exactly when the surface is above the free lever's rest height -F2/K_tip
     compressive = delta_m > -f2 / k_tip

@@ -1,4 +1,4 @@
-"""The MPXV5050GP driver against its datasheet (reference/hardware.md §1)."""
+"""The MPXV5050GP driver against its datasheet (docs/references.md §3)."""
 
 import numpy as np
 import pytest

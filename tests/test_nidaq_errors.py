@@ -109,7 +109,7 @@ def test_realtime_read_that_waits_past_its_timeout_is_device_timeout_error():
 
 # -- device missing ------------------------------------------------------------------------
 def test_no_local_driver_gives_the_one_line_run_simulated_message():
-    # premise of this machine (nidaqmx.md §1): the C driver is absent
+    # premise of this machine (docs/references.md §4): the C driver is absent
     with pytest.raises(nidaqmx.errors.DaqNotFoundError):
         nidaqmx.Task()
     with pytest.raises(DeviceNotFoundError) as caught:

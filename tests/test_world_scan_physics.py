@@ -52,7 +52,7 @@ def test_grating_profile_through_the_tip():
     x = np.linspace(0, 2e-6, 20_001)
     h = g.height_m(x, 0.0)
     assert h.max() == pytest.approx(240e-9) and h.min() == 0.0
-    # plateau 1000 nm wide, rise over 170 nm, fall over 20 nm (model-spec.md)
+    # plateau 1000 nm wide, rise over 170 nm, fall over 20 nm (docs/references.md §2)
     assert np.mean(h >= 240e-9 - 1e-15) * 2e-6 == pytest.approx(1000e-9, abs=2e-10)
     assert g.height_m(np.array([2e-6 + 0.3e-6]), 0.0) == pytest.approx(
         g.height_m(np.array([0.3e-6]), 0.0)

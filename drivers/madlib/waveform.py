@@ -2,7 +2,7 @@
 
 A line scan is a "load waveform": N set-points the controller plays one every T ms on its
 own clock, so the speed is hardware-timed. The limits below are the controller's, as read
-in pitt-diamond-qtech/pittqlabsys (reference/hardware.md §2; not from a vendor manual):
+in pitt-diamond-qtech/pittqlabsys (docs/references.md §5; not from a vendor manual):
 load period 1/6..5 ms per point, at most 6666 points, read periods from a fixed list.
 """
 

@@ -1,9 +1,9 @@
 """The compressor's PWM from a USB-6361 counter output, changed while it runs.
 
-A CO pulse channel at a fixed carrier (20 kHz: inaudible, hardware.md §3) with continuous
+A CO pulse channel at a fixed carrier (20 kHz: inaudible, docs/references.md §6) with continuous
 implicit timing. A duty change while generating is one call,
 `CounterWriter.write_one_sample_pulse_frequency` (DAQmxWriteCtrFreqScalar), the cheapest
-of the ways nidaqmx offers (reference/nidaqmx.md §3).
+of the ways nidaqmx offers (docs/references.md §4).
 
 DAQmx only generates duties strictly inside (0, 1), so:
 - duty 0 stops the task; the channel's idle state is LOW, so the line sits low and the

@@ -1,6 +1,6 @@
 """nidaqmx's exceptions turned into the project's, with one line that says what happened.
 
-The codes are DAQmx's (reference/nidaqmx.md §3). Over gRPC the same codes arrive through
+The codes are DAQmx's (docs/references.md §4). Over gRPC the same codes arrive through
 the `ni-error` trailer, so one table serves the local driver and the remote server.
 """
 

@@ -2,7 +2,7 @@
 
 The same drivers serve both; only the `grpc_options` they pass to nidaqmx differ. A
 session holds one gRPC channel for all its tasks (each Task builds its own interpreter on
-it, reference/nidaqmx.md §2) and closes it last.
+it, docs/references.md §4) and closes it last.
 """
 
 from __future__ import annotations

@@ -2,14 +2,14 @@
 
 The calibration record gives the sensitivity in nm/V with the convention "positive volts =
 tip towards the sample" (calibration/sim/deflection.toml); height here is upward positive
-(model-spec.md: eta and delta positive towards the duct), so by default height falls as the
+(docs/references.md §2: eta and delta positive towards the duct), so by default height falls as the
 volts rise.
 
 The sensitivity that makes the height equal the surface under the tip is the one measured
-in contact, on the constant-compliance part of a force curve (hardware.md §4): it includes
+in contact, on the constant-compliance part of a force curve (docs/references.md §7): it includes
 the contact compliance. `compliance_sensitivity_nm_per_v` fits it. A pickup-only gain
 (volts per metre of free lever motion) makes a scanned step read low by the contact
-transmission k0/(k0 + K_tip) (model-spec.md, "Checks"; 10/11 for the tuned preset).
+transmission k0/(k0 + K_tip) (docs/references.md §2, "Checks"; 10/11 for the tuned preset).
 """
 
 from __future__ import annotations

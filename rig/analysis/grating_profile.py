@@ -1,6 +1,6 @@
 """The calibration grating as seen through the tip: the analysis reference profile.
 
-Per period (model-spec.md, "Excitation"), starting in the middle of the trench: flat at 0
+Per period (docs/references.md §2, "Excitation"), starting in the middle of the trench: flat at 0
 for half the trench, a rise over `rise_run_m` of travel to `height_m`, a plateau of
 `plateau_m`, a fall over `fall_run_m` of travel back to 0, flat for the other half of the
 trench. The simulated world has its own sample model; this one is the *analysis reference*,
@@ -23,7 +23,7 @@ from rig.analysis._checks import finite_samples, robust_sigma
 
 @dataclass(frozen=True)
 class GratingSpec:
-    """Geometry of one grating period (defaults: the paper's grating, model-spec.md)."""
+    """Geometry of one grating period (defaults: the paper's grating, docs/references.md §2)."""
 
     pitch_m: float = 2000e-9
     height_m: float = 240e-9

@@ -1,6 +1,6 @@
 """Export of a height image to Gwyddion's native .gwy format with the gwyfile package.
 
-Layout (hardware.md §6): a GwyContainer holding channel 0 at '/0/data' (a GwyDataField:
+Layout (docs/references.md §8): a GwyContainer holding channel 0 at '/0/data' (a GwyDataField:
 xres, yres, xreal, yreal, xoff, yoff, heights in a row-major yres x xres array, units 'm'),
 its title at '/0/data/title', metadata strings in a GwyContainer at '/0/meta' (each marked
 as a string: gwyfile would store a one-character string such as "0" as a char, which reads

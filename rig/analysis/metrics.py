@@ -1,10 +1,10 @@
-"""Per-pass figures of a grating line scan (model-spec.md, "Reported response").
+"""Per-pass figures of a grating line scan (docs/references.md §2, "Reported response").
 
 `analyse_pass(time_s, stage_x_m, height_m)` takes one pass as recorded: sample times (s),
 the stage position (m, the lateral axis) and the tip height from the deflection calibration
 (m, upward positive). The height y is levelled on the trench (two-level fit: trench at 0,
 tilt removed), the reference delta is the grating with its nominal height placed on the
-data (phase and pitch fitted), and then, as in model-spec.md:
+data (phase and pitch fitted), and then, as in docs/references.md §2:
 
 * peak = max y; bounce = max(y - delta), the largest tip-surface gap;
 * max deviation = max |y - delta|;

@@ -123,7 +123,27 @@ def run(args) -> int:
             print(f"\n{name}: {status}")
             for key, value in info.items():
                 if key != "ok":
-                    print(f"  {key}: {value}")
+                    print(_text_line(key, value))
     if failed:
         print("rig: error: some devices could not be opened (see above)", file=sys.stderr)
     return 1 if failed else 0
+
+
+def _text_line(key: str, value) -> str:
+    """One report entry as text for people: mappings one item a line, ranges as a..b."""
+    if isinstance(value, dict):
+        items = "".join(f"\n    {k}: {_plain(v)}" for k, v in value.items())
+        return f"  {key}:{items}"
+    return f"  {key}: {_plain(value)}"
+
+
+def _plain(value) -> str:
+    if isinstance(value, list | tuple):
+        if len(value) == 2 and all(isinstance(v, int | float) for v in value):
+            return f"{value[0]:g}..{value[1]:g}"
+        return ", ".join(_plain(v) for v in value)
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.12g}"
+    return str(value)

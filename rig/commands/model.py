@@ -5,7 +5,7 @@
                   [--periods 3] [--sample-rate 200kHz] [--out FILE.h5] [--json]
     rig model figures [--out DIR]
 
-It studies the paper's model, so the preset defaults to "paper" (model-spec.md).
+It studies the paper's model, so the preset defaults to "paper" (docs/references.md §2).
 """
 
 from __future__ import annotations
