@@ -12,7 +12,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from rig.errors import UsageError
-from rig.units import to_unit
+from rig.units import display_unit, to_unit
 
 
 @dataclass(frozen=True)
@@ -34,17 +34,16 @@ class QuantityParameter:
         return value
 
     def check(self, value: float) -> None:
+        unit = display_unit(self.unit)
         if value != value:  # NaN
             raise UsageError(f"{self.option}: not a number")
         if self.minimum is not None and value < self.minimum:
             raise UsageError(
-                f"{self.option} {value:g} {self.unit} is below the minimum "
-                f"{self.minimum:g} {self.unit}"
+                f"{self.option} {value:g} {unit} is below the minimum {self.minimum:g} {unit}"
             )
         if self.maximum is not None and value > self.maximum:
             raise UsageError(
-                f"{self.option} {value:g} {self.unit} is above the maximum "
-                f"{self.maximum:g} {self.unit}"
+                f"{self.option} {value:g} {unit} is above the maximum {self.maximum:g} {unit}"
             )
 
 

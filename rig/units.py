@@ -7,6 +7,7 @@ this module is the one place where text such as "20kPa" or "112um/s" becomes suc
 from __future__ import annotations
 
 import math
+import re
 import sys
 from functools import lru_cache
 
@@ -58,6 +59,12 @@ def to_unit(text: str | float | int, unit: str, *, name: str) -> float:
             f"{name}: {text!r} is not a {_dimension_word(target)} (expected units like {unit})"
         ) from None
     return _usable(value, text, unit, name)
+
+
+def display_unit(unit: str) -> str:
+    """A unit as people read it: the micro prefix as µ ('um/s' -> 'µm/s'); typed input
+    takes 'u' or 'µ' alike."""
+    return re.sub(r"(?<![A-Za-z])u(?=[A-Za-z])", "µ", unit)
 
 
 def _usable(value: float, text: object, unit: str, name: str) -> float:

@@ -40,14 +40,10 @@ def test_several_files_each_summarised_and_plotted_without_touching_the_run_plot
     assert done.stdout.count("protocol: pressure-sweep") == 2
     assert own_plot.read_bytes() == b"the run's plot"
     assert (tmp_path / "second-show.png").stat().st_size > 10_000
-    again = run_rig("show", str(second))  # a second look never replaces the first
-    assert again.returncode == 0 and (tmp_path / "second-show-2.png").exists()
-
-
-def test_out_names_the_folder_of_the_plots(sweep_file, tmp_path):
-    done = run_rig("show", str(sweep_file), "--out", str(tmp_path))
-    assert done.returncode == 0, done.stderr
-    assert (tmp_path / "sweep-show.png").exists()
+    # a second look never replaces the first, and --out names the folder of the plots
+    again = run_rig("show", str(sweep_file), str(second), "--out", str(tmp_path))
+    assert again.returncode == 0, again.stderr
+    assert (tmp_path / "sweep-show.png").exists() and (tmp_path / "second-show-2.png").exists()
 
 
 def test_console_output_is_text_and_json_is_unchanged(sweep_file):

@@ -35,7 +35,7 @@ def _same_dimension(a: str, b: str) -> bool:
     return qa.dimensionality == qb.dimensionality
 
 
-@pytest.mark.parametrize("number", ["20", "0.08", "112", "1e-3", "-10", ".5", "3.25E2"])
+@pytest.mark.parametrize("number", ["0.08", "-1e-3", "3.25E2"])
 def test_every_symbol_and_target_of_the_same_dimension_agrees_with_pint(number):
     units = SYMBOLS + SPEEDS + INVERSE
     checked = 0

@@ -147,7 +147,7 @@ def test_gwy_export_opens_with_gwyfile(tmp_path, calibrated):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--length", "60um"], "longer than the stage's X range of 50 um"),
+        (["--length", "60um"], "longer than the stage's X range of 50 µm"),
         (["--lines", "0"], "--lines must be 1 or more"),
         (["--lines", "200", "--line-spacing", "0.5um"], "more than the stage's Y range"),
         (["--speed", "2000mm/s"], "above the maximum"),

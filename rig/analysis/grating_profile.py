@@ -199,8 +199,8 @@ def fit_reference(
     _, (x, z) = finite_samples(stage_x_m=stage_x_m, height_m=height_m, min_samples=16)
     if np.ptp(x) < spec.pitch_m:
         raise ValueError(
-            f"the line spans {np.ptp(x) * 1e6:.3g} um of travel; placing the grating "
-            f"reference needs at least one pitch ({spec.pitch_m * 1e6:.3g} um)"
+            f"the line spans {np.ptp(x) * 1e6:.3g} µm of travel; placing the grating "
+            f"reference needs at least one pitch ({spec.pitch_m * 1e6:.3g} µm)"
         )
     pitch0 = spec.pitch_m if pitch_guess_m is None else float(pitch_guess_m)
     height0 = spec.height_m

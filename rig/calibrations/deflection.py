@@ -44,9 +44,9 @@ def run_deflection(
     warn: Callable[[str], None] | None = None,
 ) -> RunOutcome[dict]:
     if not 0.01 <= indent_um <= 2.0:
-        raise UsageError(f"--indent {indent_um:g} um is outside 0.01..2 um")
+        raise UsageError(f"--indent {indent_um:g} µm is outside 0.01..2 µm")
     if not 0.01 <= speed_um_s <= 100.0:
-        raise UsageError(f"--speed {speed_um_s:g} um/s is outside 0.01..100 um/s")
+        raise UsageError(f"--speed {speed_um_s:g} µm/s is outside 0.01..100 µm/s")
     spec = RunSpec(
         NAME,
         needed_calibration=("pressure-sensor",),
@@ -75,7 +75,7 @@ def run_deflection(
         hw.wait_at(x=scan.x_start_um, y=scan.y_positions_um[0], tolerance_um=0.002)
         z0 = grating_scan.engage(hw, scan)
         if z0 + indent_um > ranges["z"]:
-            raise RunFailed(f"no room for a {indent_um:g} um indent above Z = {z0:.3f} um")
+            raise RunFailed(f"no room for a {indent_um:g} µm indent above Z = {z0:.3f} µm")
         branches = []
         for start, stop in ((z0, z0 + indent_um), (z0 + indent_um, z0)):
             z_um, volts = [], []

@@ -119,17 +119,17 @@ def plan(
     speed, length = values["speed"], values["length"]
     spacing = values["line_spacing"]
     if lines > 1 and spacing <= 0:
-        raise UsageError("--line-spacing must be above 0 um for more than one line")
+        raise UsageError("--line-spacing must be above 0 µm for more than one line")
     x_range, y_range = stage_ranges_um["x"], stage_ranges_um["y"]
     if length > x_range:
         raise UsageError(
-            f"--length {length:g} um is longer than the stage's X range of {x_range:g} um"
+            f"--length {length:g} µm is longer than the stage's X range of {x_range:g} µm"
         )
     height_um = (lines - 1) * spacing
     if height_um > y_range:
         raise UsageError(
-            f"{lines} lines at {spacing:g} um span {height_um:g} um, more than the stage's "
-            f"Y range of {y_range:g} um"
+            f"{lines} lines at {spacing:g} µm span {height_um:g} µm, more than the stage's "
+            f"Y range of {y_range:g} µm"
         )
     if expected_surface_z_um + 1.0 > stage_ranges_um["z"]:
         raise UsageError("the stage's Z range cannot reach the sample")
@@ -254,7 +254,7 @@ def engage(hw: ScanHardware, scan: ScanPlan) -> float:
         z += scan.fine_step_um if touched else scan.approach_step_um
         if z > z_top:
             raise RunFailed(
-                f"no surface found: Z reached the top of its {z_top:g} um range without the "
+                f"no surface found: Z reached the top of its {z_top:g} µm range without the "
                 "tip touching along the survey line"
             )
         hw.stage.move_to(wait=False, z=z)
@@ -295,8 +295,8 @@ def run(
     last_y = max(scan.y_positions_um) / hw.y_scale
     if last_x > ranges["x"] or last_y > ranges["y"]:
         raise RunFailed(
-            f"the scan needs X up to {last_x:g} um and Y up to {last_y:g} um, but the stage "
-            f"reports ranges of {ranges['x']:g} and {ranges['y']:g} um; nothing was moved"
+            f"the scan needs X up to {last_x:g} µm and Y up to {last_y:g} µm, but the stage "
+            f"reports ranges of {ranges['x']:g} and {ranges['y']:g} µm; nothing was moved"
         )
     loop.zero(scan.zero_time_s)
     hw.wait_at(
@@ -306,7 +306,7 @@ def run(
     )
     z_engaged = engage(hw, scan)
     if progress:
-        progress(f"engaged at Z = {z_engaged:.3f} um (t = {loop.time_s:.3f} s)")
+        progress(f"engaged at Z = {z_engaged:.3f} µm (t = {loop.time_s:.3f} s)")
     lines: list[LineData] = []
     for pass_index, (p_eff, p_line) in enumerate(
         zip(scan.pass_pressures_pa, scan.line_pressures_kpa, strict=True)

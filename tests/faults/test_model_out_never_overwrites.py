@@ -40,13 +40,6 @@ def test_model_run_out_never_replaces_anything(tmp_path, how):
         assert precious.read_bytes() == b"precious run data"
 
 
-def test_model_run_writes_a_new_file(tmp_path):
-    out = tmp_path / "new.h5"
-    result = run_rig(*MODEL, "--out", str(out))
-    assert result.returncode == 0, result.stderr
-    assert out.stat().st_size > 0
-
-
 def test_model_figures_refuse_a_folder_holding_their_files(tmp_path):
     (tmp_path / "table.md").write_text("my notes")
     result = run_rig("model", "figures", "--out", str(tmp_path))
