@@ -112,3 +112,19 @@ def test_a_real_rig_store_starts_empty(tmp_path):
     done = run_rig("sweep", "--backend", "nidaqmx", "--out", "runs", cwd=tmp_path)
     assert done.returncode == 2, done.stderr
     assert "a real rig's records are made by its procedures" in done.stderr
+
+
+def test_a_real_rig_first_procedure_starts_from_a_nominal_record_it_names(tmp_path):
+    # no NI-DAQmx here, so the run itself fails at the driver; what matters is that the
+    # first procedure of an empty real-rig store can start (it needs a sensor record) and
+    # that what it starts from says it is nominal, not measured
+    done = run_rig(
+        "calibrate", "pressure-zero", "--backend", "nidaqmx", "--out", "runs", cwd=tmp_path
+    )
+    assert "no pressure-sensor record yet" in done.stderr
+    assert "NI-DAQmx is not installed" in done.stderr and done.returncode == 1
+    records = CalibrationStore(tmp_path / "calibration-records").current()
+    assert set(records) == {"pressure-sensor"}
+    nominal = records["pressure-sensor"]
+    assert nominal.record["method"].startswith("nominal, not measured")
+    assert nominal.values["sensitivity_per_kpa"] == 0.018  # the datasheet's typical span

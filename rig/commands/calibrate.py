@@ -92,11 +92,18 @@ def _backend(args, config) -> str:
     return args.backend or config["rig"]["backend"]
 
 
-def _writable_store(args, config):
-    """The store the procedure will write to, checked before anything moves."""
+def _writable_store(args, config, *, starts_from: tuple[str, ...] = ()):
+    """The store the procedure will write to, checked before anything moves; on a real
+    rig's empty store, nominal records of `starts_from` are written first."""
+    from rig.calibrations.nominal import write_missing
+
     store = run_store(config, args.calibration_dir, _backend(args, config))
     if store.read_only:
         raise UsageError(f"calibration folder {store.directory} is read-only")
+    try:
+        write_missing(store, config, starts_from)
+    except (CalibrationError, OSError) as exc:
+        raise UsageError(f"calibration store {store.directory}: {exc}") from None
     return store
 
 
@@ -168,7 +175,7 @@ def run_pressure_zero_command(args) -> int:
 
     duration_s = DURATION.parse(args.duration)
     config = load_config(args.config)
-    _writable_store(args, config)
+    _writable_store(args, config, starts_from=("pressure-sensor",))
     outcome = run_pressure_zero(
         config,
         duration_s,
@@ -252,7 +259,7 @@ def run_deflection_command(args) -> int:
         DEFLECTION_PARAMETERS, {p.name: getattr(args, p.name) for p in DEFLECTION_PARAMETERS}
     )
     config = load_config(args.config)
-    _writable_store(args, config)
+    _writable_store(args, config, starts_from=("pressure-sensor",))
     outcome = run_deflection(
         config,
         args.out,
@@ -280,7 +287,7 @@ def run_stage_command(args) -> int:
 
     values = parse_all(STAGE_PARAMETERS, {p.name: getattr(args, p.name) for p in STAGE_PARAMETERS})
     config = load_config(args.config)
-    _writable_store(args, config)
+    _writable_store(args, config, starts_from=("pressure-sensor", "stage"))
     scan_values = parse_all(
         grating_scan.PARAMETERS,
         {"length": f"{values['length']}um", "speed": f"{values['speed']}um/s"},
