@@ -24,11 +24,12 @@ def free_png_path(run_path: Path) -> Path:
     return candidate
 
 
-def new_figure(**kwargs):
-    """A figure not known to pyplot (Agg canvas), laid out by constrained layout."""
+def new_figure(*, layout: str | None = "constrained", **kwargs):
+    """A figure not known to pyplot (Agg canvas), laid out by constrained layout unless
+    told otherwise."""
     from matplotlib.figure import Figure
 
-    return Figure(layout="constrained", **kwargs)
+    return Figure(layout=layout, **kwargs)
 
 
 def save_png(fig, png_path: Path) -> Path:
@@ -71,7 +72,10 @@ def sweep_figure(run_path: Path):
         sp = control["setpoint_kpa"][()]
         duty = control["duty_fraction"][()]
         title = f"{f.attrs['protocol']} {f.attrs['run_uid'][:8]} ({f.attrs['status']})"
-    fig = new_figure(figsize=(8, 8))
+    # fixed margins: the two panels' labels are known, and a constrained layout costs a
+    # third of the drawing time the user waits for after every sweep
+    fig = new_figure(figsize=(8, 8), layout=None)
+    fig.subplots_adjust(left=0.09, right=0.9, top=0.95, bottom=0.065, hspace=0.22)
     ax1, ax2 = fig.subplots(2, 1)
     ax1.errorbar(
         pressure, displacement, yerr=displacement_std, fmt="o-", ms=4, capsize=2,
