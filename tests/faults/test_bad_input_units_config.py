@@ -7,10 +7,10 @@ infinite) and a binary or UTF-16 config in a UnicodeDecodeError, both as exit 1.
 from __future__ import annotations
 
 import pytest
-from conftest import run_rig
 
 from rig.errors import UsageError
 from rig.units import to_unit
+from tests.conftest import run_rig
 
 
 @pytest.mark.parametrize("text", ["1e-320kPa", "1e400kPa", "nan kPa", "inf kPa"])
