@@ -124,3 +124,17 @@ def test_model_table_and_figure_say_the_same_and_do_not_claim_a_21_nm_response_f
     assert any(model_shows(result.unmodified_metrics) in t for t in titles)
     tuned = run_case(case, "tuned", periods=1)
     assert table_rows([tuned])[0]["model_shows"].startswith("follows the grating")
+
+
+def test_the_plot_helper_draws_the_sweep_and_ends(tmp_path):
+    from rig import plot_worker
+
+    values = parse_all(pressure_sweep.PARAMETERS, {"stop": "1kPa", "dwell": "0.1s"})
+    plot_worker.start()  # before the run, as `rig sweep` does
+    process = plot_worker._worker[0]
+    outcome = run_sweep(load_config(), values, tmp_path / "sweep.h5")
+    png = plot_worker.draw("sweep", outcome.path, tmp_path / "sweep.png")
+    assert png == tmp_path / "sweep.png" and png.stat().st_size > 10_000
+    process.join(timeout=10)
+    assert not process.is_alive()  # one request, then it ends
+    assert plot_worker.draw("sweep", outcome.path, tmp_path / "again.png") is None  # no helper
