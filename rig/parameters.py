@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from rig.errors import UsageError
-from rig.units import to_unit
+from rig.units import display_unit, to_unit
 
 
 class ParameterError(UsageError):
@@ -216,6 +216,7 @@ def _unit_suffix(item: str) -> str:
 
 
 def _check_bounds(name, value, unit, minimum, maximum) -> None:
+    unit = display_unit(unit)
     if value != value:  # NaN
         raise ParameterError(name, "is not a number")
     if math.isinf(value):

@@ -206,6 +206,7 @@ def prepare_scan(
     extra_attrs: dict | None = None,
 ) -> Prepared:
     """Check the whole scan against the config and the calibration; its layout and body."""
+    from calibration.records import IN_CONTACT  # heights need the force-curve sensitivity
     from rig.calibration_check import select_records
 
     lines = values["lines"]
@@ -214,7 +215,7 @@ def prepare_scan(
     calibration_dir = options.calibration_dir
     backend = options.backend or config["rig"]["backend"]
     needs_air = compare_air_pa > 0 or values["pressure"] > 0
-    needed = ("pressure-sensor", "deflection", "stage") + (("aero",) if needs_air else ())
+    needed = ("pressure-sensor", IN_CONTACT, "stage") + (("aero",) if needs_air else ())
     use = select_records(
         config, needed, backend=backend, calibration_dir=calibration_dir, accept_calibration=True
     )

@@ -6,9 +6,13 @@ this module is the one place where text such as "20kPa" or "112um/s" becomes suc
 
 from __future__ import annotations
 
+import math
+import re
+import sys
 from functools import lru_cache
 
 from rig.errors import UsageError
+from rig.unit_table import convert
 
 
 @lru_cache(maxsize=1)
@@ -25,13 +29,17 @@ def to_unit(text: str | float | int, unit: str, *, name: str) -> float:
     read as 20 Pa by one person and 20 kPa by another. `name` is the option or config key the
     value came from; it starts the error message.
     """
+    if isinstance(text, str):
+        fast = convert(text.replace("µ", "u").replace("μ", "u"), unit)
+        if fast is not None:
+            return _usable(fast, text, unit, name)
     registry = _registry()
     target = registry.Unit(unit)
     if isinstance(text, bool):
         raise UsageError(f"{name}: expected a quantity in {unit}, got {text!r}")
     if isinstance(text, int | float):
         if target.dimensionless:
-            return float(text)
+            return _usable(float(text), text, unit, name)
         raise UsageError(f"{name}: {text!r} has no unit; write it with one, e.g. '{text}{unit}'")
     cleaned = str(text).strip().replace("µ", "u").replace("μ", "u")
     if not cleaned:
@@ -45,11 +53,31 @@ def to_unit(text: str | float | int, unit: str, *, name: str) -> float:
     if quantity.dimensionless and not target.dimensionless:
         raise UsageError(f"{name}: {text!r} has no unit; write it with one, e.g. '{text}{unit}'")
     try:
-        return float(quantity.to(target).magnitude)
+        value = float(quantity.to(target).magnitude)
     except Exception:
         raise UsageError(
             f"{name}: {text!r} is not a {_dimension_word(target)} (expected units like {unit})"
         ) from None
+    return _usable(value, text, unit, name)
+
+
+def display_unit(unit: str) -> str:
+    """A unit as people read it: the micro prefix as µ ('um/s' -> 'µm/s'); typed input
+    takes 'u' or 'µ' alike."""
+    return re.sub(r"(?<![A-Za-z])u(?=[A-Za-z])", "µ", unit)
+
+
+def _usable(value: float, text: object, unit: str, name: str) -> float:
+    """Refuse what no computation can use: inf, NaN and subnormal magnitudes.
+
+    A subnormal value (below ~2.2e-308) has lost precision already, and dividing by it
+    overflows: `--step 1e-320kPa` would make an infinite number of steps.
+    """
+    if not math.isfinite(value):
+        raise UsageError(f"{name}: {text!r} is not a finite quantity in {unit}")
+    if value != 0.0 and abs(value) < sys.float_info.min:
+        raise UsageError(f"{name}: {text!r} is too small to compute with (below 1e-308 {unit})")
+    return value
 
 
 def _dimension_word(unit) -> str:

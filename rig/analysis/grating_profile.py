@@ -1,6 +1,6 @@
 """The calibration grating as seen through the tip: the analysis reference profile.
 
-Per period (model-spec.md, "Excitation"), starting in the middle of the trench: flat at 0
+Per period (docs/references.md §2, "Excitation"), starting in the middle of the trench: flat at 0
 for half the trench, a rise over `rise_run_m` of travel to `height_m`, a plateau of
 `plateau_m`, a fall over `fall_run_m` of travel back to 0, flat for the other half of the
 trench. The simulated world has its own sample model; this one is the *analysis reference*,
@@ -23,7 +23,7 @@ from rig.analysis._checks import finite_samples, robust_sigma
 
 @dataclass(frozen=True)
 class GratingSpec:
-    """Geometry of one grating period (defaults: the paper's grating, model-spec.md)."""
+    """Geometry of one grating period (defaults: the paper's grating, docs/references.md §2)."""
 
     pitch_m: float = 2000e-9
     height_m: float = 240e-9
@@ -199,8 +199,8 @@ def fit_reference(
     _, (x, z) = finite_samples(stage_x_m=stage_x_m, height_m=height_m, min_samples=16)
     if np.ptp(x) < spec.pitch_m:
         raise ValueError(
-            f"the line spans {np.ptp(x) * 1e6:.3g} um of travel; placing the grating "
-            f"reference needs at least one pitch ({spec.pitch_m * 1e6:.3g} um)"
+            f"the line spans {np.ptp(x) * 1e6:.3g} µm of travel; placing the grating "
+            f"reference needs at least one pitch ({spec.pitch_m * 1e6:.3g} µm)"
         )
     pitch0 = spec.pitch_m if pitch_guess_m is None else float(pitch_guess_m)
     height0 = spec.height_m

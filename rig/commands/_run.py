@@ -70,6 +70,10 @@ def run_protocol(
     definition = protocol(protocol_name)
     prepared = prepare(definition, given, options_from(args), args.config)
     control = process_control()
+    if plot is not None:
+        from rig.plotting import prepare as prepare_plotting
+
+        prepare_plotting()  # matplotlib loads in a helper process while the run goes on
     outcome = execute(prepared, control=control, subscribers=[ConsoleProgress()])
     exists = outcome.path.exists()
     png = None
