@@ -9,7 +9,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from rig.plotting import _pyplot
+from rig.plotting import new_figure, save_png
 from rig.selftest.spectrum import MAINS_FREQUENCIES_HZ, amplitude_spectrum
 
 COLOURS = {"pass": "tab:green", "warn": "tab:orange", "fail": "tab:red"}
@@ -23,7 +23,6 @@ def _raw_v(f: h5py.File, channel: str, start: int, stop: int) -> np.ndarray:
 
 
 def plot_selftest(run_path: Path, png_path: Path) -> Path:
-    plt = _pyplot()
     with h5py.File(run_path, "r", libver="latest", swmr=True) as f:
         rate = float(f["entry/daq"].attrs["sample_rate_hz"])
         # the pressure from every raw sample (the control log misses the blocks whose
@@ -61,9 +60,8 @@ def plot_selftest(run_path: Path, png_path: Path) -> Path:
             channel = names[i].split(":", 1)[1]
             a, b = int(round(starts[i] * rate)) - 1, int(round(ends[i] * rate))
             spectra[channel] = amplitude_spectrum(_raw_v(f, channel, max(a, 0), b), rate)
-    fig, (ax1, ax2, ax3) = plt.subplots(
-        3, 1, figsize=(10, 12), constrained_layout=True, height_ratios=(3, 3, 2.4)
-    )
+    fig = new_figure(figsize=(10, 12))
+    ax1, ax2, ax3 = fig.subplots(3, 1, height_ratios=(3, 3, 2.4))
     # a sensor check failed: its pressure is no pressure (0/0, or Vs/Vout swapped)
     sensor_failed = report.get("stopped_after", "") in SENSOR_CHECKS
     pressure_valid = bool(np.isfinite(p).any()) and not sensor_failed
@@ -115,7 +113,4 @@ def plot_selftest(run_path: Path, png_path: Path) -> Path:
     ]
     rows += [f"----  {n['name']:<32} not run" for n in report.get("not_run", [])]
     ax3.text(0, 1, "\n".join(rows), family="monospace", fontsize=6.5, va="top")
-    png_path = Path(png_path)
-    fig.savefig(png_path, dpi=100)
-    plt.close(fig)
-    return png_path
+    return save_png(fig, Path(png_path))

@@ -98,6 +98,20 @@ def _last_duty(path) -> float:
         return 0.0
 
 
+def _hardware_records(tmp_path):
+    """A bench's own store, here begun from copies of the simulated rig's records (made
+    with other components, so runs take --accept-calibration, recorded in the file)."""
+    import shutil
+
+    from tests.conftest import REPO
+
+    store = tmp_path / "records"
+    store.mkdir()
+    for record in (REPO / "calibration" / "sim").glob("*.toml"):
+        shutil.copy(record, store)
+    return store
+
+
 def _hardware_config(tmp_path, address):
     return config_file(
         tmp_path,
@@ -115,7 +129,14 @@ def test_a_second_process_on_the_same_daq_is_refused_naming_the_first(tmp_path, 
     config = _hardware_config(tmp_path, address)
     with holding([f"daq {address} Dev1"]):
         done = run_rig(
-            "sweep", "--config", str(config), "--accept-calibration", "--out", str(tmp_path)
+            "sweep",
+            "--config",
+            str(config),
+            "--accept-calibration",
+            "--calibration-dir",
+            str(_hardware_records(tmp_path)),
+            "--out",
+            str(tmp_path),
         )
     assert done.returncode == 2, done.stderr
     assert f"daq {address} Dev1 is in use: held by pid" in done.stderr
@@ -129,7 +150,16 @@ def test_a_frozen_daq_server_ends_the_run_failed_with_the_pump_off_attempt_recor
     address, server = sim_daq_server
     config = _hardware_config(tmp_path, address)
     out = tmp_path / "frozen"
-    process = start_rig("sweep", "--config", str(config), "--accept-calibration", "--out", str(out))
+    process = start_rig(
+        "sweep",
+        "--config",
+        str(config),
+        "--accept-calibration",
+        "--calibration-dir",
+        str(_hardware_records(tmp_path)),
+        "--out",
+        str(out),
+    )
     path = wait_for(lambda: first_h5(out) if out.exists() else None, 60, "the run file")
     wait_for(lambda: _last_duty(path) > 0.2, 60, "the pump running")
     server.send_signal(signal.SIGSTOP)  # the device server freezes mid-sweep
