@@ -233,8 +233,11 @@ def _assemble_nidaqmx_sim(config: RigConfig, seed: int, stack, channels, overrid
     from sim_backends.world import SimWorld
 
     world = SimWorld(world_parameters(config, overrides), seed=seed)
+    inputs = {c.physical_channel: c.name for c in channels}
     wiring = Wiring(
-        analog_inputs={c.physical_channel: c.name for c in channels},
+        analog_inputs=inputs,
+        # an input the rig wires to a world signal is not also the AO loopback
+        ao_loopbacks={a: o for a, o in Wiring().ao_loopbacks.items() if a not in inputs},
         compressor_counter=_full_counter_name(config),
     )
     pace = "realtime" if config.sim_pace else "fast"
