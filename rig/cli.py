@@ -67,6 +67,9 @@ def main(argv: list[str] | None = None) -> int:
     control = install_process_handlers()
     try:
         args = build_parser().parse_args(argv)
+        from rig.engine import command
+
+        command.set_from_arguments(args)
         if not getattr(args, "stops_by_request", False):
             from rig.engine.signals import interrupt_instead
 

@@ -11,6 +11,7 @@ run file's event log is one recorder of them.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -244,8 +245,17 @@ def run_procedure(
     `metadata` (sample_name, operator, note, and the plan's figures) goes into the file
     and the run-started event.
     """
-    control = control or RunControl()
-    metadata = dict(metadata or {})
+    from rig.engine import command
+    from rig.engine.signals import process_control
+
+    # a command's own control and its --sample-name/--operator/--note/--pace, for every
+    # run it makes; the API and the window pass theirs
+    control = control or process_control() or RunControl()
+    metadata = {**command.metadata(), **{k: v for k, v in (metadata or {}).items() if v}}
+    if command.pace() is not None:
+        from rig.engine.runner import PACES
+
+        config = dataclasses.replace(config, sim_pace=PACES[command.pace()])
     backend = backend or config["rig"]["backend"]
     seed = config.sim_seed if seed is None else seed
     if "pressure-sensor" not in spec.needed_calibration:

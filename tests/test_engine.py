@@ -291,3 +291,19 @@ def test_one_backend_registry_tells_simulated_from_hardware():
     assert [b for b in BACKENDS if is_hardware(b)] == ["nidaqmx"]
     with pytest.raises(UsageError, match="unknown backend 'labview'"):
         backend("labview")
+
+
+def test_every_run_command_records_sample_operator_and_note(tmp_path):
+    from tests.conftest import run_rig
+
+    records = tmp_path / "records"
+    done = run_rig(
+        "calibrate", "pressure-zero", "--duration", "100ms", "--calibration-dir", str(records),
+        "--sample-name", "grating TGZ1", "--operator", "B. Engineer", "--note", "bench 2",
+        "--out", str(tmp_path / "cal.h5"),
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    with h5py.File(tmp_path / "cal.h5") as f:
+        assert f["entry/sample/name"][()].decode() == "grating TGZ1"
+        assert f["entry/user/name"][()].decode() == "B. Engineer"
+        assert f.attrs["note"] == "bench 2"

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from rig.commands._run import add_metadata_options, given_values, json_safe, run_protocol
+from rig.commands._run import given_values, json_safe, run_protocol
 from rig.commands.sweep import add_common_run_options
 from rig.parameters import add_options
 from rig.protocols import pressure_ramp
@@ -16,7 +16,6 @@ def register(subparsers) -> None:
     )
     add_options(parser, pressure_ramp.PARAMETERS)
     add_common_run_options(parser)
-    add_metadata_options(parser)
     parser.add_argument("--json", action="store_true", help="print the bin table as JSON")
     parser.set_defaults(func=run, stops_by_request=True)
 

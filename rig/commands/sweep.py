@@ -39,12 +39,12 @@ def register(subparsers) -> None:
     )
     parser.set_defaults(start=None, stop=None, step=None, dwell=None)
     add_common_run_options(parser)
-    add_metadata_options(parser)
     parser.add_argument("--json", action="store_true", help="print the step table as JSON")
     parser.set_defaults(func=run, stops_by_request=True)
 
 
 def add_common_run_options(parser) -> None:
+    """The options of every command that makes a run (and the run's stop handling)."""
     parser.add_argument("--out", default="runs", help="folder (timestamped name) or .h5 file")
     parser.add_argument("--config", default=None, help="rig config TOML [shipped simulated rig]")
     parser.add_argument("--seed", type=_seed, default=None, help="simulation seed [config]")
@@ -57,6 +57,8 @@ def add_common_run_options(parser) -> None:
         action="store_true",
         help="use records made with other components (recorded in the run file)",
     )
+    add_metadata_options(parser)
+    parser.set_defaults(stops_by_request=True)  # Ctrl-C is a stop request (docs/safety.md)
 
 
 def run_options(args) -> dict:
