@@ -25,32 +25,53 @@ Batch, for `rig model run` and the figures
     eigen_summary(params) -> EigenSummary
 """
 
-from sim_backends.cantilever.assembly import (
-    EigenSummary,
-    damping_matrix,
-    eigen_summary,
-    mass_matrix,
-    modal_basis,
-    stiffness_matrix,
-)
-from sim_backends.cantilever.exact import CantileverSimulator, simulate_exact
-from sim_backends.cantilever.metrics import Metrics, compute_metrics
-from sim_backends.cantilever.parameters import (
-    CANTILEVERS,
-    PRESETS,
-    TABLE_1,
-    CantileverParameters,
-    all_presets,
-)
-from sim_backends.cantilever.profile import (
-    PAPER_GRATING,
-    GratingGeometry,
-    PiecewiseLinearProfile,
-    grating_profile,
-)
-from sim_backends.cantilever.reference import simulate_reference
-from sim_backends.cantilever.simulation import LIFTOFF, TOUCHDOWN, ContactEvents, Simulation
-from sim_backends.cantilever.statics import StaticState, contact_transmission
+import importlib
+
+# Each public name and the module it lives in, loaded on first use (PEP 562): a sweep
+# needs only the grating's geometry (profile.py), and must not pay for numba and scipy,
+# which the dynamic model's modules import (about a second of start-up).
+_HOMES = {
+    "EigenSummary": "assembly",
+    "damping_matrix": "assembly",
+    "eigen_summary": "assembly",
+    "mass_matrix": "assembly",
+    "modal_basis": "assembly",
+    "stiffness_matrix": "assembly",
+    "CantileverSimulator": "exact",
+    "simulate_exact": "exact",
+    "Metrics": "metrics",
+    "compute_metrics": "metrics",
+    "CANTILEVERS": "parameters",
+    "PRESETS": "parameters",
+    "TABLE_1": "parameters",
+    "CantileverParameters": "parameters",
+    "all_presets": "parameters",
+    "PAPER_GRATING": "profile",
+    "GratingGeometry": "profile",
+    "PiecewiseLinearProfile": "profile",
+    "grating_profile": "profile",
+    "simulate_reference": "reference",
+    "LIFTOFF": "simulation",
+    "TOUCHDOWN": "simulation",
+    "ContactEvents": "simulation",
+    "Simulation": "simulation",
+    "StaticState": "statics",
+    "contact_transmission": "statics",
+}
+
+
+def __getattr__(name: str):
+    home = _HOMES.get(name)
+    if home is None:
+        raise AttributeError(f"module 'sim_backends.cantilever' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"sim_backends.cantilever.{home}"), name)
+    globals()[name] = value  # once found, an ordinary attribute
+    return value
+
+
+def __dir__():
+    return sorted([*globals(), *_HOMES])
+
 
 __all__ = [
     "CANTILEVERS",
