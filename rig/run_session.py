@@ -246,10 +246,16 @@ def run_procedure(
     and the run-started event.
     """
     from rig.engine import command
-    from rig.engine.signals import process_control
 
     # a command's own control and its --sample-name/--operator/--note/--pace, for every
     # run it makes; the API and the window pass theirs
+    from rig.engine.runner import ambient
+    from rig.engine.signals import process_control
+
+    around = ambient()
+    if around is not None:  # a run a procedure makes: steered and watched as the procedure
+        control = control or around.control
+        bus = bus or around.bus
     control = control or process_control() or RunControl()
     metadata = {**command.metadata(), **{k: v for k, v in (metadata or {}).items() if v}}
     if command.pace() is not None:

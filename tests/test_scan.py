@@ -10,8 +10,8 @@ import pytest
 
 from calibration.records import shipped_dir
 from rig.calibrations.deflection import run_deflection
+from rig.calibrations.procedures import store_new_record  # noqa: F401  (same path as the CLI)
 from rig.calibrations.stage import run_stage_calibration, stage_values
-from rig.commands.calibrate import _store_new_record  # noqa: F401  (same path as the CLI)
 from rig.config import load_config
 from rig.errors import UsageError
 from rig.parameters import parse_all

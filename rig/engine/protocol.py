@@ -40,10 +40,14 @@ class RunOptions:
 
 @dataclass
 class Prepared:
-    spec: RunSpec
-    body: Callable[[RunContext], Any]
+    spec: RunSpec | None
+    body: Callable[[RunContext], Any] | None
     plan: dict[str, Any] = field(default_factory=dict)
     """Planned figures for progress: step_count, planned_duration_s (sample clock)."""
+    run: Callable[[], Any] | None = None
+    """For a procedure that is more than one run body (a calibration: a run, then the
+    record it leaves): called instead of the engine's single run; the runs it makes
+    take the engine's control and events (runner.py)."""
 
 
 @dataclass(frozen=True)

@@ -52,6 +52,21 @@ def prepare(
     return PreparedRun(protocol, values, config, options, protocol.prepare(config, values, options))
 
 
+@dataclasses.dataclass(frozen=True)
+class Ambient:
+    control: RunControl | None
+    bus: EventBus
+
+
+_AMBIENT = threading.local()
+
+
+def ambient() -> Ambient | None:
+    """The control and events of the procedure this thread is running, if any: a run a
+    procedure makes (a calibration's sweep) is steered and watched as the procedure is."""
+    return getattr(_AMBIENT, "value", None)
+
+
 def execute(
     run: PreparedRun,
     *,
@@ -62,8 +77,23 @@ def execute(
     """Run a prepared protocol to its end in this thread; returns the RunOutcome."""
     from rig.run_session import run_procedure
 
+    outer = ambient()
+    owns_bus = outer is None  # a top-level run closes its bus; a nested one leaves it
+    if bus is None and outer is not None:  # a run inside a procedure: the procedure's bus
+        bus = outer.bus
+        for subscriber in subscribers:
+            bus.subscribe(subscriber)
     bus = bus or EventBus(subscribers)
+    control = control or (outer.control if outer is not None else None)
     o = run.options
+    if run.prepared.run is not None:
+        _AMBIENT.value = Ambient(control, bus)
+        try:
+            return run.prepared.run()
+        finally:
+            _AMBIENT.value = outer
+            if owns_bus:
+                bus.close()
     try:
         return run_procedure(
             run.config,
@@ -85,7 +115,8 @@ def execute(
             parameters=parameters_record(run.protocol.parameters, run.values),
         )
     finally:
-        bus.close()
+        if owns_bus:
+            bus.close()
 
 
 class RunHandle:

@@ -18,6 +18,10 @@ PROTOCOL_MODULES = {
     "pressure-setpoints": "rig.protocols.setpoint_list",
     "pressure-ramp": "rig.protocols.pressure_ramp",
     "grating-scan": "rig.scan_run",
+    "calibrate-pressure-zero": "rig.protocols.calibrate_pressure_zero",
+    "calibrate-deflection": "rig.protocols.calibrate_deflection",
+    "calibrate-aero": "rig.protocols.calibrate_aero",
+    "calibrate-stage": "rig.protocols.calibrate_stage",
 }
 
 
