@@ -177,6 +177,6 @@ class RawPlot:
             if volts is not None and volts.size:
                 curve.setData(*min_max_per_pixel(t, volts, pixels))
         self.deflection_plot.setTitle(
-            f"Raw signals, last {RAW_WINDOW_S:g} s at {data.sample_rate_hz / 1e3:g} kS/s "
-            f"({t.size} samples, min/max per pixel)"
+            f"raw, last {RAW_WINDOW_S:g} s: {t.size} samples at "
+            f"{data.sample_rate_hz / 1e3:g} kS/s (min/max per pixel)"
         )
