@@ -259,9 +259,15 @@ class PressureLoop:
         displacement *= self.pickup.sensitivity_nm_per_v * 1e-3
         time_s = self.time_s
         n = pressure.shape[0]
-        self._check_safety(
-            output_v, supply_v, peak_pressure_kpa=float(pressure.max()), peak_ratio=peak_ratio
+        sensitivity = self.sensor.sensitivity_per_kpa
+        # the calibrated peak follows from the raw one when the record's slope is positive
+        # (one reduction fewer per block); a record with the sign lost needs its own
+        peak_kpa = (
+            (peak_ratio - self.sensor.offset_fraction) / sensitivity
+            if sensitivity > 0
+            else float(pressure.max())
         )
+        self._check_safety(output_v, supply_v, peak_pressure_kpa=peak_kpa, peak_ratio=peak_ratio)
         p_sum = float(pressure.sum())
         d_sum = float(displacement.sum())
         stats = BlockStats(
