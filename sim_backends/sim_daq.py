@@ -55,6 +55,15 @@ class SimulatedAnalogInput:
     def samples_acquired(self) -> int:
         return self._samples_acquired
 
+    def describe(self) -> dict[str, object]:
+        return {
+            "product": "USB-6361 (in-process simulation)",
+            "serial": "simulated",
+            "simulated": True,
+            "driver": "sim_backends.sim_daq (no NI-DAQmx)",
+            "pace_x_real_time": self.pace,
+        }
+
     def start(self) -> None:
         self._running = True
         self._started_wall_s = time.monotonic()
@@ -102,6 +111,14 @@ class SimulatedPwm:
     @property
     def duty_fraction(self) -> float:
         return self._duty
+
+    def describe(self) -> dict[str, object]:
+        return {
+            "product": "USB-6361 counter output (in-process simulation)",
+            "frequency_hz": self._frequency_hz,
+            "simulated": True,
+            "device_watchdog": "none",
+        }
 
     def start(self) -> None:
         self._running = True

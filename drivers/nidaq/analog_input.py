@@ -139,6 +139,12 @@ class NidaqAnalogInput:
         with daq_errors(f"{self._where}: stopping analog input"):
             self._task.stop()
 
+    def describe(self) -> dict[str, object]:
+        """Where the device is and which client drives it (the rig adds its channels)."""
+        from importlib.metadata import version
+
+        return {"where": self._where, "nidaqmx_version": version("nidaqmx")}
+
     def close(self) -> None:
         if self._closed:
             return

@@ -168,6 +168,13 @@ class NidaqCounterPwm:
             return
         self._stop_generating()
 
+    def describe(self) -> dict[str, object]:
+        return {
+            "where": self._where,
+            "frequency_hz": self._frequency_hz,
+            "device_watchdog": "armed" if self.watchdog is not None else "none",
+        }
+
     def close(self) -> None:
         if self._closed:
             return
