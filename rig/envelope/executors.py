@@ -4,6 +4,12 @@ Both offer `submit(task, priority)` and `next_done() -> (task, figures)`; the st
 not know which it has. The dask one sends `run_model(task)` (a pure function of its
 parameters) to a LocalCluster or to an existing scheduler; higher priority runs first, which
 the study uses to let bisection steps overtake the remaining coarse-map runs.
+
+The coarse map's runs go to dask in chunks (`run_models`, a pure function of its list of
+tasks): one model run takes about 17 ms and dask's own handling of a task (client,
+scheduler, worker) about 10 ms of CPU on this 2-core machine, which alone held the
+parallel efficiency at 38 %. A chunk of MAP_CHUNK runs pays that once. Results still
+arrive, and are stored, run by run. Bisection steps, each waiting for the last, go one by one.
 """
 
 from __future__ import annotations
@@ -12,6 +18,15 @@ import logging
 from collections import deque
 
 from rig.envelope.model_run import ModelTask, RunFigures, run_model
+
+MAP_CHUNK = 10
+"""Coarse-map runs per dask task: ~0.2 s of work, so dask's cost per task is ~5 %, and
+still dozens of tasks to share among the workers."""
+
+
+def run_models(tasks: list[ModelTask]) -> list[RunFigures]:
+    """Several model runs in one task: the same figures `run_model` gives for each."""
+    return [run_model(task) for task in tasks]
 
 
 class SerialExecutor:
@@ -55,30 +70,36 @@ class DaskExecutor:
 
         self._client = client
         self._completed = as_completed()
-        self._tasks: dict[str, ModelTask] = {}
+        self._tasks: dict[str, list[ModelTask]] = {}
+        self._ready: deque[tuple[ModelTask, RunFigures]] = deque()
 
     def submit(self, task: ModelTask, priority: int = 0) -> None:
         key = f"envelope-run-{task.key}"
-        future = self._client.submit(run_model, task, key=key, priority=priority, pure=False)
-        self._tasks[future.key] = task
+        future = self._client.submit(
+            run_models, [task], key=key, priority=priority, pure=False
+        )
+        self._tasks[future.key] = [task]
         self._completed.add(future)
 
     def submit_many(self, tasks: list[ModelTask], priority: int = 0) -> None:
         """Many tasks in one message to the scheduler (one submit each costs a round trip)."""
         if not tasks:
             return
-        keys = [f"envelope-run-{t.key}" for t in tasks]
-        futures = self._client.map(run_model, tasks, key=keys, priority=priority, pure=False)
-        for task, future in zip(tasks, futures, strict=True):
-            self._tasks[future.key] = task
+        chunks = [tasks[i : i + MAP_CHUNK] for i in range(0, len(tasks), MAP_CHUNK)]
+        keys = [f"envelope-runs-{c[0].key}-{len(c)}" for c in chunks]
+        futures = self._client.map(run_models, chunks, key=keys, priority=priority, pure=False)
+        for chunk, future in zip(chunks, futures, strict=True):
+            self._tasks[future.key] = chunk
         self._completed.update(futures)
 
     def next_done(self) -> tuple[ModelTask, RunFigures]:
-        future = next(self._completed)
-        task = self._tasks.pop(future.key)
-        figures = future.result()  # a task that raised re-raises here, with its message
-        future.release()
-        return task, figures
+        if not self._ready:
+            future = next(self._completed)
+            tasks = self._tasks.pop(future.key)
+            figures = future.result()  # a task that raised re-raises here, with its message
+            future.release()
+            self._ready.extend(zip(tasks, figures, strict=True))
+        return self._ready.popleft()
 
     def close(self) -> None:
         pass
