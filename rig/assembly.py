@@ -121,9 +121,21 @@ def _hardware_resources(config: RigConfig, with_stage: bool) -> list[str]:
 def _open_stage(config: RigConfig, backend: str, rig: AssembledRig, stack) -> Stage:
     park_z_um = config["stage"]["park_z"]
     if rig.world is not None:
+        rig.world.tip.warm_up()  # a run that moves the sample will reach the dynamic model
+    if rig.world is not None and backend_of(backend).madlib_stage:
+        # the real Madlib driver, on a fake Madlib whose controller is the world's stage
+        from drivers.madlib import MadlibStage
+        from sim_backends.fake_madlib import FakeMadlib, SimulatedNanoDrive
+        from sim_backends.world_nano_drive import WorldClockedNanoStage
+
+        daq = rig.daq
+        world_stage = WorldClockedNanoStage(rig.world, lambda: daq.running)
+        library = FakeMadlib(SimulatedNanoDrive(world_stage), call_time_s=0.0)
+        stage = MadlibStage(library, park_z_um=park_z_um)
+        stage.open()
+    elif rig.world is not None:
         from sim_backends.world_stage_device import WorldStageDevice
 
-        rig.world.tip.warm_up()  # a run that moves the sample will reach the dynamic model
         stage = WorldStageDevice(rig.world, park_z_um=park_z_um)
     else:
         from drivers.madlib import MadlibStage

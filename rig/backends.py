@@ -18,16 +18,21 @@ class Backend:
     summary: str
     in_process_daq: bool
     """The DAQ is the fast in-process simulation (no NI-DAQmx client involved)."""
+    madlib_stage: bool = False
+    """The stage is driven through the Madlib driver (real, or the fake on the world's
+    stage), with the Nano-Drive's waveform limits."""
 
 
 _ALL = (
     Backend("sim", True, "in-process simulated DAQ and counter PWM on one world", True),
-    Backend("nidaqmx", False, "NI-DAQmx (local, or remote via [daq] grpc_address)", False),
+    Backend("nidaqmx", False, "NI-DAQmx (local, or remote via [daq] grpc_address)", False, True),
     Backend(
         "nidaqmx-sim",
         True,
-        "the nidaqmx drivers against the simulated USB-6361 over NI gRPC (loopback)",
+        "the nidaqmx and Madlib drivers against the simulated USB-6361 over NI gRPC "
+        "(loopback) and a fake Madlib on the simulated stage",
         False,
+        True,
     ),
     Backend(
         "pwm-board-sim",

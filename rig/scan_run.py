@@ -10,6 +10,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from rig.backends import backend as backend_of
 from rig.backends import is_hardware
 from rig.config import RigConfig
 from rig.engine.events import LineFinished, Progress
@@ -220,7 +221,7 @@ def prepare_scan(
         config, needed, backend=backend, calibration_dir=calibration_dir, accept_calibration=True
     )
     factor = use.records["aero"].values["effective_pressure_factor"] if needs_air else None
-    speed_limit = _madlib_speed_limit if is_hardware(backend) else None
+    speed_limit = _madlib_speed_limit if backend_of(backend).madlib_stage else None
     scan = grating_scan.plan(
         values,
         lines=lines,

@@ -385,6 +385,9 @@ class FakeMadlib:
         if values.min() < 0.0 or values.max() > drive.stage.range_um(name):
             return MCL_ARGUMENT_ERROR
         drive.load_setup[axis] = (values, milliseconds)
+        arm = getattr(drive.stage, "arm_waveform", None)
+        if arm is not None:  # a stage on the DAQ's clock starts the line at this sample
+            arm(name)
         return MCL_SUCCESS
 
     def _Setup_ReadWaveFormN(self, axis: int, points: int, milliseconds: float, handle: int):

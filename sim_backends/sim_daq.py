@@ -55,6 +55,10 @@ class SimulatedAnalogInput:
     def samples_acquired(self) -> int:
         return self._samples_acquired
 
+    @property
+    def running(self) -> bool:
+        return self._running
+
     def describe(self) -> dict[str, object]:
         return {
             "product": "USB-6361 (in-process simulation)",

@@ -72,6 +72,10 @@ class SimWorld:
         self.lever = QuasiStaticLever(self.params.lever)
         self.tip = Tip(self.params.tip, self.lever, 1.0 / self.sample_rate_hz)
         self.stage = WorldStage(self.params.stage, self.sample_rate_hz)
+        self.stage_clients: list = []
+        """Controllers that drive `stage` from outside the DAQ's thread (the world-clocked
+        Nano-Drive behind the fake Madlib): each gets `before_block(t0)`, to apply its
+        commands at a block boundary, and `after_block(t0, stage_um)`, to see the block."""
         self.sample = self.params.sample
         self.pickup = OpticalPickup(self.wiring.pickup(self.params.pickup))
         self.faults = self.params.faults
@@ -121,6 +125,8 @@ class SimWorld:
         """
         n = out_v.shape[1]
         t0 = self.time_s
+        for client in self.stage_clients:
+            client.before_block(t0)
         stuck = self.faults.pump_stuck_on_at_s
         if stuck is not None and t0 <= stuck < t0 + n / self.sample_rate_hz:
             # the fault starts inside this block: resolved at block boundaries, i.e. within
@@ -141,6 +147,8 @@ class SimWorld:
         self.pressure_sensor.output_v(sensed_pa, supply_v, noise[0], sensor_v)
         self._apply_sensor_faults(sensor_v, supply_v, t0, n)
         self.stage.advance(t0, stage_um)
+        for client in self.stage_clients:
+            client.after_block(t0, stage_um)
         surface = self._surface_under_tip(stage_um, surface_m)
         self.tip.downward_displacement_m(line_pa, surface, displacement_m)
         self.pickup.output_v(displacement_m, noise[1], pickup_v)

@@ -294,15 +294,18 @@ class MadlibStage:
         self, axis: str, start_um: float, stop_um: float, speed_um_s: float
     ) -> LineScanPlan:
         """The waveform call blocks until the line is done, so it runs on a worker thread
-        (ctypes releases the GIL) while the caller keeps acquiring on the DAQ clock."""
+        (ctypes releases the GIL) while the caller keeps acquiring on the DAQ clock. The
+        waveforms are loaded here, in the caller's thread, so the line is set up at a known
+        point of the caller's acquisition; only the trigger waits on the worker."""
         plan = self.plan_line_scan(axis, start_um, stop_um, speed_um_s)
         if self._line_thread is not None:
             raise DeviceError(f"{self._name}: a line scan is already running")
+        loaded = self._load_waveform(plan)
         outcome: dict[str, object] = {}
 
         def run() -> None:
             try:
-                outcome["result"] = self._run_waveform(plan)
+                outcome["result"] = self._trigger_waveform(loaded)
             except BaseException as exc:  # handed to wait_line_scan, raised there
                 outcome["error"] = exc
 
@@ -328,11 +331,13 @@ class MadlibStage:
         return self._run_waveform(plan)
 
     def _run_waveform(self, plan: LineScanPlan) -> LineScanResult:
+        return self._trigger_waveform(self._load_waveform(plan))
+
+    def _load_waveform(self, plan: LineScanPlan):
         axis = plan.axis
         lib, h, number = self._library, self._handle, self._axes[axis]
         commanded = np.ascontiguousarray(waveform_um(plan))
         read_points, read_period_ms = read_timing(plan.duration_s)
-        measured = np.zeros(read_points)
         double_p = ctypes.POINTER(ctypes.c_double)
         period_ms = plan.point_period_s * 1e3
         code = lib.MCL_Setup_LoadWaveFormN(
@@ -341,6 +346,14 @@ class MadlibStage:
         self._check(code, f"MCL_Setup_LoadWaveFormN({axis}, {plan.points} points)")
         code = lib.MCL_Setup_ReadWaveFormN(number, read_points, read_period_ms, h)
         self._check(code, f"MCL_Setup_ReadWaveFormN({axis}, {read_points} points)")
+        return plan, commanded, read_points, read_period_ms
+
+    def _trigger_waveform(self, loaded) -> LineScanResult:
+        plan, commanded, read_points, read_period_ms = loaded
+        axis = plan.axis
+        lib, h, number = self._library, self._handle, self._axes[axis]
+        measured = np.zeros(read_points)
+        double_p = ctypes.POINTER(ctypes.c_double)
         # Starts the load and read waveforms together and returns when the read is done.
         code = lib.MCL_TriggerWaveformAcquisition(
             number, read_points, measured.ctypes.data_as(double_p), h

@@ -85,6 +85,11 @@ class NidaqAnalogInput:
     def samples_acquired(self) -> int:
         return self._samples_acquired
 
+    @property
+    def running(self) -> bool:
+        """Acquiring: started and not stopped (nor stopped by an error)."""
+        return self._running
+
     def start(self) -> None:
         with daq_errors(f"{self._where}: starting analog input"):
             self._task.start()

@@ -75,9 +75,7 @@ class DaskExecutor:
 
     def submit(self, task: ModelTask, priority: int = 0) -> None:
         key = f"envelope-run-{task.key}"
-        future = self._client.submit(
-            run_models, [task], key=key, priority=priority, pure=False
-        )
+        future = self._client.submit(run_models, [task], key=key, priority=priority, pure=False)
         self._tasks[future.key] = [task]
         self._completed.add(future)
 

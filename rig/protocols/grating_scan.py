@@ -308,9 +308,7 @@ def run(
     if progress:
         progress(f"engaged at Z = {z_engaged:.3f} µm (t = {loop.time_s:.3f} s)")
     lines: list[LineData] = []
-    for pass_index, (p_eff, p_line) in enumerate(
-        zip(scan.pass_pressures_pa, scan.line_pressures_kpa, strict=True)
-    ):
+    for pass_index, p_line in enumerate(scan.line_pressures_kpa):
         loop.regulate(p_line or None, pass_index)
         if p_line:
             band = min(scan.settle_band_kpa, 0.1 * p_line + 1e-3)
@@ -335,11 +333,7 @@ def run(
                 line = acquire_line(hw, scan, pass_index, line_index, y, retrace=True)
                 on_line(line)
                 lines.append(line)
-            if progress:
-                progress(
-                    f"pass {pass_index + 1}/{scan.passes} ({p_eff:g} Pa) line "
-                    f"{line_index + 1}/{scan.lines} done (t = {loop.time_s:.3f} s)"
-                )
+            # (each line's own event, line-finished, tells the console and the window)
     hw.wait_at(z=0.0, tolerance_um=0.05)  # retract before anything moves sideways
     return lines
 
