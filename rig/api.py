@@ -12,6 +12,7 @@ parameters plain values; they are checked exactly as on the command line.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -22,88 +23,36 @@ from rig.engine.runner import RunHandle, execute, prepare
 from rig.protocols.registry import protocol as _protocol
 from rig.protocols.registry import protocols as available_protocols
 
+RUN_OPTIONS = tuple(f.name for f in dataclasses.fields(RunOptions))
+"""What every protocol takes besides its own parameters: out (folder or .h5, default
+"runs"), backend, seed, pace ("realtime" or "fast"), calibration_dir, accept_calibration,
+sample_name, operator, note."""
 
-def _prepared(name: str, parameters: dict[str, Any], run_options: dict[str, Any], config):
-    options = RunOptions(**run_options)
-    return prepare(_protocol(name), parameters, options, config)
+
+def _prepared(protocol: str, config, named: dict[str, Any]):
+    options = {k: named.pop(k) for k in list(named) if k in RUN_OPTIONS}
+    if options.get("calibration_dir") is not None:
+        options["calibration_dir"] = Path(options["calibration_dir"])
+    return prepare(_protocol(protocol), named, RunOptions(**options), config)
 
 
-def run(
-    protocol: str,
-    *,
-    out: str | Path = "runs",
-    config=None,
-    backend: str | None = None,
-    seed: int | None = None,
-    subscribers: Iterable[Subscriber] = (),
-    pace: str | None = None,
-    calibration_dir: str | Path | None = None,
-    accept_calibration: bool = False,
-    sample_name: str = "",
-    operator: str = "",
-    note: str = "",
-    **parameters: Any,
-):
+def run(protocol: str, *, config=None, subscribers: Iterable[Subscriber] = (), **named: Any):
     """Run `protocol` to its end in this thread; returns its RunOutcome.
 
-    Bad input raises UsageError before anything moves; a run that starts always returns
-    (its outcome's status says complete, aborted or failed, and the file says why)."""
-    prepared = _prepared(
-        protocol,
-        parameters,
-        dict(
-            out=out,
-            backend=backend,
-            seed=seed,
-            pace=pace,
-            calibration_dir=Path(calibration_dir) if calibration_dir else None,
-            accept_calibration=accept_calibration,
-            sample_name=sample_name,
-            operator=operator,
-            note=note,
-        ),
-        config,
-    )
-    return execute(prepared, subscribers=subscribers)
+    `named` holds the protocol's parameters and the run options (RUN_OPTIONS). Bad input
+    raises UsageError before anything moves; a run that starts always returns (its
+    outcome's status says complete, aborted or failed, and the file says why)."""
+    return execute(_prepared(protocol, config, named), subscribers=subscribers)
 
 
 def start(
-    protocol: str,
-    *,
-    out: str | Path = "runs",
-    config=None,
-    backend: str | None = None,
-    seed: int | None = None,
-    subscribers: Iterable[Subscriber] = (),
-    pace: str | None = None,
-    calibration_dir: str | Path | None = None,
-    accept_calibration: bool = False,
-    sample_name: str = "",
-    operator: str = "",
-    note: str = "",
-    **parameters: Any,
+    protocol: str, *, config=None, subscribers: Iterable[Subscriber] = (), **named: Any
 ) -> RunHandle:
     """Start `protocol` in a worker thread and return its handle at once.
 
     Parameters are checked here (UsageError); pause(), resume() and stop() work from any
     thread; wait() returns the outcome."""
-    prepared = _prepared(
-        protocol,
-        parameters,
-        dict(
-            out=out,
-            backend=backend,
-            seed=seed,
-            pace=pace,
-            calibration_dir=Path(calibration_dir) if calibration_dir else None,
-            accept_calibration=accept_calibration,
-            sample_name=sample_name,
-            operator=operator,
-            note=note,
-        ),
-        config,
-    )
-    return RunHandle(prepared, subscribers)
+    return RunHandle(_prepared(protocol, config, named), subscribers)
 
 
 def open_run(path: str | Path, *, follow: bool = False):
@@ -113,4 +62,4 @@ def open_run(path: str | Path, *, follow: bool = False):
     return RunReader(path, follow=follow)
 
 
-__all__ = ["available_protocols", "open_run", "run", "start"]
+__all__ = ["RUN_OPTIONS", "available_protocols", "open_run", "run", "start"]

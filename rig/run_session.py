@@ -280,187 +280,161 @@ def run_procedure(
     # the rig is ours before anything is claimed or opened: a second process is refused
     # here, naming the first, with nothing written
     with rig_lock(config, backend, spec.with_stage):
-        return _run_locked(
-            config,
-            spec,
-            out,
-            body,
-            seed,
-            backend,
-            use,
-            sensor,
-            pickup,
-            control,
-            bus,
-            metadata,
-            parameters,
-        )
-
-
-def _run_locked(
-    config,
-    spec,
-    out,
-    body,
-    seed,
-    backend,
-    use,
-    sensor,
-    pickup,
-    control,
-    bus,
-    metadata,
-    parameters,
-):
-    path = output_path(out, spec.protocol)
-    raw_channels = []
-    for c in config.channels_named(spec.channels):
-        half = ai_range_for(c.min_v, c.max_v)
-        raw_channels.append(RawChannel(c.name, c.physical_channel, half, ai_code_width_v(half)))
-    try:
-        _check_room(path, metadata.get("planned_duration_s"), config, len(raw_channels))
-    except UsageError:
-        release_claim(path)
-        raise
-    run_file = RunFileWriter(
-        path,
-        root_attrs={
-            "protocol": spec.protocol,
-            "backend": backend,
-            "software_version": software_version(),
-            "git_commit": git_commit(),
-            "seed": seed,
-            "config_source": config.source,
-            "config_toml": config.text,
-            "config_json": json_attr(config.resolved()),
-            "calibration_dir": use.directory,
-            "calibration_json": json_attr(use.embedded()),
-            "calibration_warnings": json_attr(use.warnings),
-            "calibration_overrides": json_attr(use.overrides),
-            "loop_rate_hz": config["control"]["loop_rate"],
-            "block_samples": config.block_samples,
-            "sample_name": str(metadata.get("sample_name", "")),
-            "operator": str(metadata.get("operator", "")),
-            "note": str(metadata.get("note", "")),
-            **spec.attrs,
-        },
-        raw_channels=raw_channels,
-        sample_rate_hz=config["daq"]["sample_rate"],
-        tables={CONTROL_TABLE: CONTROL_COLUMNS, EVENT_TABLE: EVENT_COLUMNS, **spec.tables},
-        plots=spec.plots,
-        default_plot=spec.default_plot,
-        layout_hook=_chained(spec.layout_hook, _sample_and_operator(metadata)),
-    )
-    if bus is not None:
-        bus.record_with(_event_log_recorder(run_file))
-    status, error, result, sim_time = "failed", "", None, 0.0
-    final_attrs: dict[str, Any] = {}
-    shutdown_problems: list[str] = []
-    with stop_on_signals(control):
+        path = output_path(out, spec.protocol)
+        raw_channels = []
+        for c in config.channels_named(spec.channels):
+            half = ai_range_for(c.min_v, c.max_v)
+            raw_channels.append(RawChannel(c.name, c.physical_channel, half, ai_code_width_v(half)))
         try:
-            with assemble(
-                config,
-                backend,
-                seed,
-                channels=spec.channels,
-                with_stage=spec.with_stage,
-                world_overrides=spec.world_overrides,
-            ) as rig:
-                run_file.create(
-                    extra_layout=lambda entry: _write_instrument(entry, rig, sensor, pickup, config)
-                )
-                if bus is not None:
-                    bus.publish(
-                        RunStarted(
-                            float("nan"),
-                            protocol=spec.protocol,
-                            run_uid=run_file.run_uid,
-                            path=str(path),
-                            backend=backend,
-                            parameters=dict(parameters or {}),
-                            metadata=metadata,
+            _check_room(path, metadata.get("planned_duration_s"), config, len(raw_channels))
+        except UsageError:
+            release_claim(path)
+            raise
+        run_file = RunFileWriter(
+            path,
+            root_attrs={
+                "protocol": spec.protocol,
+                "backend": backend,
+                "software_version": software_version(),
+                "git_commit": git_commit(),
+                "seed": seed,
+                "config_source": config.source,
+                "config_toml": config.text,
+                "config_json": json_attr(config.resolved()),
+                "calibration_dir": use.directory,
+                "calibration_json": json_attr(use.embedded()),
+                "calibration_warnings": json_attr(use.warnings),
+                "calibration_overrides": json_attr(use.overrides),
+                "loop_rate_hz": config["control"]["loop_rate"],
+                "block_samples": config.block_samples,
+                "sample_name": str(metadata.get("sample_name", "")),
+                "operator": str(metadata.get("operator", "")),
+                "note": str(metadata.get("note", "")),
+                **spec.attrs,
+            },
+            raw_channels=raw_channels,
+            sample_rate_hz=config["daq"]["sample_rate"],
+            tables={CONTROL_TABLE: CONTROL_COLUMNS, EVENT_TABLE: EVENT_COLUMNS, **spec.tables},
+            plots=spec.plots,
+            default_plot=spec.default_plot,
+            layout_hook=_chained(spec.layout_hook, _sample_and_operator(metadata)),
+        )
+        if bus is not None:
+            bus.record_with(_event_log_recorder(run_file))
+        status, error, result, sim_time = "failed", "", None, 0.0
+        final_attrs: dict[str, Any] = {}
+        shutdown_problems: list[str] = []
+        with stop_on_signals(control):
+            try:
+                with assemble(
+                    config,
+                    backend,
+                    seed,
+                    channels=spec.channels,
+                    with_stage=spec.with_stage,
+                    world_overrides=spec.world_overrides,
+                ) as rig:
+                    run_file.create(
+                        extra_layout=lambda entry: _write_instrument(
+                            entry, rig, sensor, pickup, config
                         )
                     )
-                    for message in use.warnings:
-                        bus.publish(WarningEvent(float("nan"), text=f"calibration: {message}"))
-                timeout_s = config["safety"]["watchdog_timeout"]
-                watchdog = LoopWatchdog(
-                    timeout_s,
-                    lambda: rig.compressor.trip(
-                        f"the control loop stalled for more than {timeout_s:g} s"
-                    ),
+                    if bus is not None:
+                        bus.publish(
+                            RunStarted(
+                                float("nan"),
+                                protocol=spec.protocol,
+                                run_uid=run_file.run_uid,
+                                path=str(path),
+                                backend=backend,
+                                parameters=dict(parameters or {}),
+                                metadata=metadata,
+                            )
+                        )
+                        for message in use.warnings:
+                            bus.publish(WarningEvent(float("nan"), text=f"calibration: {message}"))
+                    timeout_s = config["safety"]["watchdog_timeout"]
+                    watchdog = LoopWatchdog(
+                        timeout_s,
+                        lambda: rig.compressor.trip(
+                            f"the control loop stalled for more than {timeout_s:g} s"
+                        ),
+                    )
+                    loop = PressureLoop(
+                        daq=rig.daq,
+                        compressor=rig.compressor,
+                        sensor=sensor,
+                        pickup=pickup,
+                        pid=pid_from_config(config),
+                        safety=SafetyMonitor(max_pressure_kpa=config["safety"]["max_pressure"]),
+                        run_file=run_file,
+                        block_samples=config.block_samples,
+                        watchdog=watchdog,
+                        control=control,
+                        publish=bus.publish if bus is not None else None,
+                        publish_blocks=bus is not None and bus.wants_blocks,
+                    )
+                    context = RunContext(config, rig, loop, run_file, use, final_attrs, bus)
+                    try:
+                        with watchdog:
+                            loop.start()
+                            result = body(context)
+                        status = "complete"
+                    finally:
+                        sim_time = loop.time_s
+                        final_attrs.setdefault(
+                            "pressure_zero_fraction", loop.sensor.offset_fraction
+                        )
+                        final_attrs.setdefault("deflection_zero_v", loop.pickup.zero_v)
+                        shutdown_problems.extend(loop.shutdown())
+                        # the audit trail of the safe state: what the pump was left at, only
+                        # when the device confirmed it (a failed pump-off is an error instead)
+                        final_attrs["pump_off_confirmed"] = int(loop.pump_off_confirmed)
+                        if loop.pump_off_confirmed:
+                            final_attrs["pump_duty_at_close"] = float(
+                                rig.compressor.pwm.duty_fraction
+                            )
+                        if rig.stage is not None:  # retract and centre while the loop is stopped
+                            try:
+                                rig.stage.park()
+                            except Exception as exc:  # recorded, never hidden
+                                shutdown_problems.append(f"parking the stage failed: {exc}")
+                        if shutdown_problems and status == "complete":
+                            status = "failed"
+            except (KeyboardInterrupt, Aborted) as exc:
+                status = "aborted"
+                error = str(exc) or "stopped by Ctrl-C"
+            except (RunFailed, DeviceError) as exc:
+                status, error = "failed", str(exc)
+            except UsageError as exc:  # found by a body after the start: the run still failed
+                status, error = "failed", str(exc)
+            except Exception as exc:
+                status, error = "failed", f"{type(exc).__name__}: {exc}"
+            finally:
+                # the body's error first, then every problem the shutdown met: both are kept
+                error = "; ".join(e for e in (error, *shutdown_problems) if e)
+                if status == "complete" and error:
+                    status = "failed"
+                if control.stop_reason is not None and status == "complete":
+                    # asked to stop after the body's last block: the run still did it all
+                    final_attrs["stop_requested_after_completion"] = control.stop_reason
+                final_attrs["paused_intervals_json"] = json_attr(
+                    [[i.start_s, i.end_s] for i in control.paused_intervals]
                 )
-                loop = PressureLoop(
-                    daq=rig.daq,
-                    compressor=rig.compressor,
-                    sensor=sensor,
-                    pickup=pickup,
-                    pid=pid_from_config(config),
-                    safety=SafetyMonitor(max_pressure_kpa=config["safety"]["max_pressure"]),
-                    run_file=run_file,
-                    block_samples=config.block_samples,
-                    watchdog=watchdog,
-                    control=control,
-                    publish=bus.publish if bus is not None else None,
-                    publish_blocks=bus is not None and bus.wants_blocks,
-                )
-                context = RunContext(config, rig, loop, run_file, use, final_attrs, bus)
-                try:
-                    with watchdog:
-                        loop.start()
-                        result = body(context)
-                    status = "complete"
-                finally:
-                    sim_time = loop.time_s
-                    final_attrs.setdefault("pressure_zero_fraction", loop.sensor.offset_fraction)
-                    final_attrs.setdefault("deflection_zero_v", loop.pickup.zero_v)
-                    shutdown_problems.extend(loop.shutdown())
-                    # the audit trail of the safe state: what the pump was left at, only
-                    # when the device confirmed it (a failed pump-off is an error instead)
-                    final_attrs["pump_off_confirmed"] = int(loop.pump_off_confirmed)
-                    if loop.pump_off_confirmed:
-                        final_attrs["pump_duty_at_close"] = float(rig.compressor.pwm.duty_fraction)
-                    if rig.stage is not None:  # retract and centre while the loop is stopped
-                        try:
-                            rig.stage.park()
-                        except Exception as exc:  # recorded, never hidden
-                            shutdown_problems.append(f"parking the stage failed: {exc}")
-                    if shutdown_problems and status == "complete":
-                        status = "failed"
-        except (KeyboardInterrupt, Aborted) as exc:
-            status = "aborted"
-            error = str(exc) or "stopped by Ctrl-C"
-        except (RunFailed, DeviceError) as exc:
-            status, error = "failed", str(exc)
-        except UsageError as exc:  # found by a body after the start: the run still failed
-            status, error = "failed", str(exc)
-        except Exception as exc:
-            status, error = "failed", f"{type(exc).__name__}: {exc}"
-        finally:
-            # the body's error first, then every problem the shutdown met: both are kept
-            error = "; ".join(e for e in (error, *shutdown_problems) if e)
-            if status == "complete" and error:
-                status = "failed"
-            if control.stop_reason is not None and status == "complete":
-                # asked to stop after the body's last block: the run still did it all
-                final_attrs["stop_requested_after_completion"] = control.stop_reason
-            final_attrs["paused_intervals_json"] = json_attr(
-                [[i.start_s, i.end_s] for i in control.paused_intervals]
-            )
-            final_attrs["paused_s"] = control.paused_s
-            if bus is not None:
-                final_attrs["events_dropped"] = bus.dropped
-                final_attrs["subscribers_json"] = json_attr(bus.report())
-            if run_file.created:
-                run_file.close(status, error, {"simulated_time_s": sim_time, **final_attrs})
-                if run_file.close_error:
-                    error = "; ".join(e for e in (error, run_file.close_error) if e)
-                    status = "failed" if status == "complete" else status
-            else:
-                release_claim(path)
-    if bus is not None:
-        bus.publish(RunFinished(sim_time, status=status, error=error, path=str(path)))
-    return RunOutcome(path, status, error, result, sim_time, use.warnings, run_file.run_uid)
+                final_attrs["paused_s"] = control.paused_s
+                if bus is not None:
+                    final_attrs["events_dropped"] = bus.dropped
+                    final_attrs["subscribers_json"] = json_attr(bus.report())
+                if run_file.created:
+                    run_file.close(status, error, {"simulated_time_s": sim_time, **final_attrs})
+                    if run_file.close_error:
+                        error = "; ".join(e for e in (error, run_file.close_error) if e)
+                        status = "failed" if status == "complete" else status
+                else:
+                    release_claim(path)
+        if bus is not None:
+            bus.publish(RunFinished(sim_time, status=status, error=error, path=str(path)))
+        return RunOutcome(path, status, error, result, sim_time, use.warnings, run_file.run_uid)
 
 
 def _event_log_recorder(run_file: RunFileWriter) -> Callable[[Event], None]:
