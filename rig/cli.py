@@ -99,6 +99,12 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # last resort: one line, never a traceback
         print(f"rig: error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1
+    finally:
+        from rig.engine import command
+        from rig.engine.signals import release_process_handlers
+
+        command.clear()
+        release_process_handlers(restore=argv is not None)
 
 
 if __name__ == "__main__":

@@ -24,6 +24,12 @@ def set_from_arguments(args: Any) -> None:
     _PACE = getattr(args, "pace", None)
 
 
+def clear() -> None:
+    global _PACE
+    _METADATA.clear()
+    _PACE = None
+
+
 def metadata() -> dict[str, str]:
     return dict(_METADATA)
 

@@ -29,6 +29,7 @@ STOP_SIGNALS = tuple(
 )
 _PROCESS_CONTROL: RunControl | None = None
 _INTERRUPT = False
+_PREVIOUS: dict = {}
 
 
 def _reason(signum: int) -> str:
@@ -51,12 +52,27 @@ def _handler_for(control: RunControl, *, process_wide: bool = False):
 
 def install_process_handlers() -> RunControl:
     """The command's own control, taking every stop signal from now on (main thread)."""
-    global _PROCESS_CONTROL
+    global _PROCESS_CONTROL, _INTERRUPT
     _PROCESS_CONTROL = RunControl()
+    _INTERRUPT = False
     if threading.current_thread() is threading.main_thread():
         for sig in STOP_SIGNALS:
-            signal.signal(sig, _handler_for(_PROCESS_CONTROL, process_wide=True))
+            _PREVIOUS[sig] = signal.signal(sig, _handler_for(_PROCESS_CONTROL, process_wide=True))
     return _PROCESS_CONTROL
+
+
+def release_process_handlers(*, restore: bool) -> None:
+    """The command is over: its control goes, so a process that goes on (main() called
+    from a script or a test) does not hand its stop request to later runs. `restore`
+    puts the previous handlers back; a process about to exit keeps ours, so that a late
+    signal still cannot turn its exit into a traceback or -15."""
+    global _PROCESS_CONTROL, _INTERRUPT
+    _PROCESS_CONTROL = None
+    _INTERRUPT = False
+    if restore and threading.current_thread() is threading.main_thread():
+        for sig, previous in _PREVIOUS.items():
+            signal.signal(sig, previous)
+    _PREVIOUS.clear()
 
 
 def interrupt_instead() -> None:
