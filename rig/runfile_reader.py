@@ -22,6 +22,8 @@ import numpy as np
 from rig.errors import UsageError
 
 FORMAT = "afm-rig-run"
+WRITER_BUSY_WAIT_S = 2.0
+"""How long a reader waits for a writer that is recording the run's final status."""
 STALE_AFTER_S = 30.0
 """A file still marked running that has not changed for this long has lost its writer
 (the writer flushes at least every 0.25 s of wall time while it runs)."""
@@ -59,11 +61,22 @@ def open_h5(path: Path):
 
     if not path.is_file():
         raise RunFileError(f"{path} is not a file")
-    try:
-        return h5py.File(path, "r", libver="latest", swmr=True, locking=False)
-    except OSError as exc:
-        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise RunFileError(f"{path} is damaged or not an HDF5 file ({first})") from None
+    deadline = time.monotonic() + WRITER_BUSY_WAIT_S
+    while True:
+        try:
+            return h5py.File(path, "r", libver="latest", swmr=True, locking=False)
+        except OSError as exc:
+            text = str(exc)
+            first = text.splitlines()[0] if text else type(exc).__name__
+            if "not already open for SWMR writing" not in text:
+                raise RunFileError(f"{path} is damaged or not an HDF5 file ({first})") from None
+            if time.monotonic() > deadline:
+                raise RunFileError(
+                    f"{path} is marked open for writing by a writer that is gone (killed "
+                    "while it recorded the final status); `h5clear -s` on a copy clears it"
+                ) from None
+            # the writer is recording the final status (a few milliseconds): wait for it
+            time.sleep(0.02)
 
 
 class RunReader:

@@ -284,3 +284,25 @@ def test_events_in_the_file_say_when_the_run_paused(tmp_path):
         kinds = [e["kind"] for e in f.events]
         intervals = json.loads(f.attr("paused_intervals_json"))
     assert kinds.count("paused") == kinds.count("resumed") == 1 and len(intervals) == 1
+
+
+HOLDER = """
+import sys, time, h5py
+with h5py.File(sys.argv[1], "r+", libver="latest", locking=False) as f:  # as the final write
+    print("holding", flush=True)
+    time.sleep(0.5)
+    f.attrs["status"] = "complete"
+"""
+
+
+def test_a_reader_waits_out_the_final_status_write_instead_of_failing(tmp_path):
+    outcome = rig.run("pressure-sweep", stop="1 kPa", dwell="100 ms", out=tmp_path / "r.h5")
+    holder = subprocess.Popen(
+        [sys.executable, "-c", HOLDER, str(outcome.path)], stdout=subprocess.PIPE, text=True
+    )
+    assert holder.stdout.readline().strip() == "holding"
+    started = time.monotonic()
+    with rig.open_run(outcome.path) as f:  # while the file is open for writing, not SWMR
+        assert f.status == "complete"
+    holder.wait(10)
+    assert time.monotonic() - started < 2.0
