@@ -21,7 +21,7 @@ from rig.errors import UsageError
 
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 GROWTH_WAIT_S = 1.0
-"""How long a short file is watched for growth: a live writer flushes every 0.25 s."""
+"""How long a short file is watched for growth: a live writer flushes every 0.15 s."""
 
 
 class DamagedRunFile(UsageError):

@@ -26,7 +26,7 @@ WRITER_BUSY_WAIT_S = 2.0
 """How long a reader waits for a writer that is recording the run's final status."""
 STALE_AFTER_S = 30.0
 """A file still marked running that has not changed for this long has lost its writer
-(the writer flushes at least every 0.25 s of wall time while it runs)."""
+(the writer flushes at least every 0.15 s of wall time while it runs)."""
 
 
 class RunFileError(UsageError):

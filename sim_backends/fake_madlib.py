@@ -38,7 +38,7 @@ MCL_ARGUMENT_ERROR = -6
 MCL_INVALID_AXIS = -7
 MCL_INVALID_HANDLE = -8
 
-# Waveform limits the fake enforces (reference/hardware.md §2, from pittqlabsys).
+# Waveform limits the fake enforces (docs/references.md §5, from pittqlabsys).
 LOAD_MS_MIN, LOAD_MS_MAX = 1.0 / 6.0, 5.0
 READ_PERIODS_MS = (0.267, 0.5, 1.0, 2.0, 10.0, 17.0, 20.0)
 MAX_POINTS = 6666

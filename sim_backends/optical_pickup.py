@@ -1,6 +1,6 @@
 """The DVD optical pickup read as a deflection sensor: tip displacement -> volts.
 
-The astigmatic focus-error signal is linear over a few µm around focus (hardware.md §4,
+The astigmatic focus-error signal is linear over a few µm around focus (docs/references.md §7,
 Hwu et al.: about 6 µm in total) and saturates beyond. Volts rise as the tip moves towards
 the sample (down); the sign is a property of how the pickup is mounted, recorded in the
 deflection calibration.

@@ -1,7 +1,7 @@
 """Micro-compressor and pneumatic line: PWM duty at the pump -> line pressure at the sensor.
 
 The plant the pressure loop regulates. A diaphragm pump stalls below a minimum duty
-(hardware.md §3: an Adafruit pump stalled below ~75 %; ours is set lower), above it the
+(docs/references.md §6: an Adafruit pump stalled below ~75 %; ours is set lower), above it the
 static line pressure rises with duty, slightly convex, and the line volume behind the
 0.2 mm duct makes a first-order lag. The tube between pump and sensor adds a pure
 transport delay. Everything is exact per sample for a duty held constant between updates,

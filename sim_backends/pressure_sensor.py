@@ -1,6 +1,6 @@
 """The MPXV5050GP as an electrical part: line pressure and supply voltage -> output volts.
 
-Transfer function from the datasheet (hardware.md §1): Vout = Vs (0.018 P/kPa + 0.04),
+Transfer function from the datasheet (docs/references.md §3): Vout = Vs (0.018 P/kPa + 0.04),
 ratiometric in the supply. This part of the simulation adds what a real part adds: a
 part-to-part offset inside the datasheet's 0.088..0.313 V band, a span error, the 1 ms
 response time, output noise, and the supply's own noise and slow drift.

@@ -1,7 +1,7 @@
 """Samples on the stage: what surface height the tip meets at a lateral position.
 
 * `GratingSample`: the rectangular calibration grating (2 µm pitch, 240 nm steps) as seen
-  through the tip along +X (model-spec.md: the rise takes 170 nm of travel because the
+  through the tip along +X (docs/references.md §2: the rise takes 170 nm of travel because the
   tip's flank reaches the plateau late, the fall 20 nm), via the cantilever package's
   `GratingGeometry`, so the world and the model study share one profile. Lines along X at
   any Y see the same profile; tilt and offset are settable.

@@ -26,7 +26,7 @@ from sim_backends.lever_quasistatic import QuasiStaticLever
 class TipParameters:
     cantilever: str = "stiff"
     preset: str = "tuned"
-    """The world behaves like an AFM for its users: the tuned preset (model-spec.md)."""
+    """The world behaves like an AFM for its users: the tuned preset (docs/references.md §2)."""
     engage_reach_m: float = 0.3e-6
     """The dynamic model runs while a surface is within this of the free tip."""
 

@@ -19,7 +19,7 @@ SMALL = RunSettings(evaluated_periods=2, samples_per_period=400, edge_samples=20
 
 
 def test_quasi_static_trace_is_the_static_contact_solution():
-    # eta2_qs(delta) - eta2_qs(0) = g delta with g = k0/(k0 + K_tip) (model-spec.md, Checks)
+    # eta2_qs(delta) - eta2_qs(0) = g delta with g = k0/(k0 + K_tip) (docs/references.md §2, Checks)
     params = CantileverParameters.preset("stiff", "tuned")
     heights = np.array([0.0, 60e-9, 240e-9])
     eta2 = quasi_static_eta2_m(params, 0.0, heights)

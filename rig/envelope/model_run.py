@@ -4,7 +4,7 @@ A run is the dynamic model (sim_backends.cantilever, exact integrator) over the 
 grating at one speed and one effective pressure. From it come the two figures that decide
 whether the speed is allowed, both over the evaluated periods after the start-up transient:
 
-* bounce: max(eta2 - delta), the largest tip-surface gap (model-spec.md's "bounce");
+* bounce: max(eta2 - delta), the largest tip-surface gap (docs/references.md §2's "bounce");
 * rms height error: rms over time of eta2 - eta2_qs, eta2_qs the tip height of the static
   equilibrium at the surface height under the tip (the trace the tip draws quasi-statically,
   same pressure, contact rule applied).

@@ -1,7 +1,7 @@
 """What the window reads from a run file: the parts events do not carry, and its log.
 
 During a live run the engine's events fill the plots, but the raw streams, the scan
-images and a ramp's binned table exist only in the run file (flushed every 0.25 s); an
+images and a ramp's binned table exist only in the run file (flushed every 0.15 s); an
 opened or followed file is read whole. Reads go through the run-file reader, read-only
 and SWMR, so they never disturb the writer in the other process.
 """

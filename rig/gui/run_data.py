@@ -3,7 +3,7 @@
 The plots draw a `RunData`. A live run fills it from the engine's events (`apply`);
 an opened or followed file fills it from the run-file reader (`load_file`). The raw
 streams and the scan images are not in the events, so they always come from the file
-(`load_raw`, `load_images`), which the engine flushes every 0.25 s.
+(`load_raw`, `load_images`), which the engine flushes every 0.15 s.
 """
 
 from __future__ import annotations

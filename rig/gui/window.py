@@ -36,7 +36,7 @@ from rig.gui.status_bar import RunStatusBar
 UI_PERIOD_MS = 33
 """Events drained and plots redrawn at up to 30 frames per second."""
 FILE_PERIOD_MS = 500
-"""The run file is re-read twice a second (the writer flushes every 0.25 s)."""
+"""The run file is re-read twice a second (the writer flushes every 0.15 s)."""
 STOP_WAIT_S = 30.0
 """How long closing the window waits for a stopped run's shutdown before giving up."""
 

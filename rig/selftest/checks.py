@@ -2,7 +2,7 @@
 
 Each is a pure function of recorded signals (numpy arrays in volts, taken with the pump
 off and the line vented) that returns a `Verdict`. Bands come from the MPXV5050GP
-datasheet (drivers/mpxv5050gp.py, hardware.md §1) or are stated here with their reason.
+datasheet (drivers/mpxv5050gp.py, docs/references.md §3) or are stated here with their reason.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ MAINS_FAIL_V = 0.002
 """Peak amplitude of any mains line: 2 mV on the sensor output is 0.022 kPa, the settle
 band; on the pickup 1.3 nm. Below 0.5 mV (a few ADC codes) it is not worth a cable."""
 PICKUP_LINEAR_HALF_RANGE_UM = 6.0
-"""The focus-error S-curve's linear zone, ±6 µm (Hwu et al., hardware.md §4)."""
+"""The focus-error S-curve's linear zone, ±6 µm (Hwu et al., docs/references.md §7)."""
 PICKUP_TRAVEL_NEEDED_UM = 4.0
 """The pressure sweep moves the lever 4 µm towards the sample (Fig. 7): the rest level
 must leave that much of the linear zone."""

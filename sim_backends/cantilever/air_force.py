@@ -1,4 +1,4 @@
-"""The air force F1 on node 1 (eq. 1 with the shape of eq. 4), as model-spec.md fixes it.
+"""The air force F1 on node 1 (eq. 1 with the shape of eq. 4), as docs/references.md §2 fixes it.
 
     F1(eta1) = p_air * A_air * P(g) / P(Delta0),   g = (Delta0 - eta1) in mm,
     P(g) = -0.0007 g^3 + 0.0033 g^2 + 0.0063 g + 0.0049     (eq. 4)
@@ -19,7 +19,7 @@ if TYPE_CHECKING:  # for annotations only: parameters.py imports this module (no
     from sim_backends.cantilever.parameters import CantileverParameters
 
 # Eq. 4 of the paper: the FEM fit of the air-stream deflection against the gap (in mm).
-# Only its shape is used (model-spec.md): F1 = p * A_air * P(g) / P(Delta0).
+# Only its shape is used (docs/references.md §2): F1 = p * A_air * P(g) / P(Delta0).
 EQ4_COEFFICIENTS: tuple[float, float, float, float] = (-0.0007, 0.0033, 0.0063, 0.0049)
 EQ4_GAP_UNIT_M = 1e-3  # eq. 4's argument is the gap in millimetres
 

@@ -1,4 +1,4 @@
-"""Metrics of a simulated pass (model-spec.md, "Reported response").
+"""Metrics of a simulated pass (docs/references.md §2, "Reported response").
 
 y = eta2 - eta2_ref, eta2_ref the static contact equilibrium at delta = 0 without air.
     peak            max y
@@ -89,7 +89,7 @@ def _flats_after_edges(simulation: Simulation) -> list[tuple[float, float, float
 
 
 def compute_metrics(simulation: Simulation, settling_band_m: float | None = None) -> Metrics:
-    """All metrics of model-spec.md for one pass."""
+    """All metrics of docs/references.md §2 for one pass."""
     y = simulation.response_m
     delta = simulation.delta_m
     eta2 = simulation.eta2_m

@@ -1,4 +1,4 @@
-"""Cantilever parameters: Table 1 of the paper and the two presets of model-spec.md, as data.
+"""Cantilever parameters: Table 1 of the paper and the two presets (docs/references.md §2).
 
 Table 1 is written down once, in `TABLE_1`. A preset is a rule that turns a Table 1 row into
 the open quantities of the model (element split, inertias, contact stiffness, alpha, F2, air
@@ -99,7 +99,7 @@ __all__ = ["EQ4_COEFFICIENTS", "EQ4_GAP_UNIT_M", "CantileverParameters", "Static
 
 # Usual contact-mode set-point deflection: F2 = Table 1 spring constant * 10 nm.
 SETPOINT_DEFLECTION_M = 10e-9
-# The tuned preset's choices (model-spec.md, "tuned" preset).
+# The tuned preset's choices (docs/references.md §2, "tuned" preset).
 TUNED_ALPHA_S = 9e-7
 TUNED_CONTACT_STIFFNESS_OVER_TIP_STIFFNESS = 10.0
 

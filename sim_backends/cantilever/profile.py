@@ -1,11 +1,11 @@
 """Kinematic excitation delta(t): a surface profile swept under the tip at constant speed.
 
 A profile is piecewise linear in time: knots (t_k, delta_k), straight between them. That is
-the input the exact integrator is exact for. The calibration grating of model-spec.md is one
+the input the exact integrator is exact for. The calibration grating of docs/references.md §2 is one
 such profile; any other (a measured line, a step, a ramp) is built with
 `PiecewiseLinearProfile(times, heights)` or `from_positions(x, z, speed)`.
 
-Grating, per 2 um period, starting in the middle of the trench (model-spec.md):
+Grating, per 2 um period, starting in the middle of the trench (docs/references.md §2):
 flat 0 for half the trench (405 nm), rise over 170 nm of travel to 240 nm, plateau 1000 nm,
 fall over 20 nm of travel to 0, flat for the other half of the trench (405 nm).
 """
@@ -66,7 +66,7 @@ class PiecewiseLinearProfile:
 
 @dataclass(frozen=True)
 class GratingGeometry:
-    """The calibration grating as seen through the tip (model-spec.md, Fig. 4)."""
+    """The calibration grating as seen through the tip (docs/references.md §2, Fig. 4)."""
 
     pitch_m: float = 2000e-9
     height_m: float = 240e-9

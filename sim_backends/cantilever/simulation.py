@@ -30,7 +30,7 @@ class Simulation:
 
     q_m[:, i] is (eta1 [m], gamma1 [rad], eta2 [m], gamma2 [rad]); v likewise per second.
     `reference_eta2_m` is eta2 of the static contact equilibrium at delta = 0 without air,
-    so `response_m` = eta2 - reference is y of model-spec.md.
+    so `response_m` = eta2 - reference is y of docs/references.md §2.
     """
 
     parameters: CantileverParameters
@@ -64,7 +64,7 @@ class Simulation:
 
     @property
     def response_m(self) -> np.ndarray:
-        """y = eta2 - eta2_ref (model-spec.md, "Reported response")."""
+        """y = eta2 - eta2_ref (docs/references.md §2, "Reported response")."""
         return self.q[:, 2] - self.reference_eta2_m
 
     @property

@@ -2,7 +2,7 @@
 
 In contact at surface height delta:  C_contact q = (-F1(eta1), 0, -F2 + k0 delta, 0).
 Free (tip off the surface):           C_free q    = (-F1, 0, -F2 or 0, 0).
-For A12 and no air this gives eta2 = (k0 delta - F2) / (k0 + K_tip) (model-spec.md, Checks).
+For A12 and no air this gives eta2 = (k0 delta - F2) / (k0 + K_tip) (docs/references.md §2, Checks).
 
 F1 depends on eta1 (eq. 4 shape) by parts in 1e4 at most over the lever's deflections, so a
 fixed-point iteration on F1 converges by that factor per pass; it is run to 1e-20 m.

@@ -14,7 +14,7 @@ from sim_backends.nidaqmx_grpc.sample_clock import SampleClock
 from sim_backends.nidaqmx_grpc.tasks import SimTask
 
 LINE_SIGNAL = "dio:"  # a timed DI channel's "signal": a digital line's level
-DIO_MAX_RATE_HZ = 10e6  # port0's correlated DIO (nidaqmx.md §4)
+DIO_MAX_RATE_HZ = 10e6  # port0's correlated DIO (docs/references.md §4)
 
 
 class DigitalMixin:

@@ -20,9 +20,9 @@ from sim_backends.nidaqmx_grpc.errors import DaqmxStatus
 # X Series default output terminals of the counters (X Series User Manual, PFI chapter):
 # CTR n OUT is routed to PFI 12+n unless co_pulse_term says otherwise.
 _COUNTER_DEFAULT_PFI = 12
-AO_MAX_UPDATE_RATE_HZ = 2_857_142.86  # labscript capability file (nidaqmx.md §4)
+AO_MAX_UPDATE_RATE_HZ = 2_857_142.86  # labscript capability file (docs/references.md §4)
 DRIVER_VERSION = (25, 8, 0)
-DIGITAL_PORT_LINES = (8, 8, 8)  # 24 DIO lines (nidaqmx.md §4); port1/port2 are PFI 0..15
+DIGITAL_PORT_LINES = (8, 8, 8)  # 24 DIO lines (docs/references.md §4); port1/port2 are PFI 0..15
 PFI_COUNT = 16
 INTERNAL_TERMINALS = (
     "ai/SampleClock",

@@ -3,7 +3,7 @@
 The servicer turns a `DaqmxStatus` into what the real NI gRPC Device Server sends: status
 UNKNOWN, the text as details, and trailing metadata `ni-error: <negative code>` (plus
 `ni-samps-per-chan-read` / `-written` for read and write calls), which nidaqmx turns into
-`DaqError` / `DaqReadError` / `DaqWriteError` with that code (reference/nidaqmx.md §2).
+`DaqError` / `DaqReadError` / `DaqWriteError` with that code (docs/references.md §4).
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ class DaqmxStatus(Exception):
         not_modelled: bool = False,
     ) -> None:
         self.code = int(code.value if isinstance(code, DAQmxErrors) else code)
-        if self.code >= 0:  # a positive ni-error trailer crashes the client (nidaqmx.md)
+        if self.code >= 0:  # a positive ni-error trailer crashes the client (docs/references.md §4)
             raise ValueError(f"DAQmx errors are negative, got {self.code}")
         self.detail = detail
         self.samps_per_chan_read = samps_per_chan_read
@@ -83,9 +83,9 @@ class DaqmxStatus(Exception):
 def not_modelled(what: str) -> DaqmxStatus:
     """Something a real USB-6361 may do that this simulation does not model: fail loudly.
 
-    -200197 (attribute not supported) is what the prototype used (nidaqmx.md); the text says
-    plainly that it is the simulation's limit, not the device's. The call log marks it, and
-    the test session fails on it unless a test asked for it.
+    -200197 (attribute not supported) is what the prototype used (docs/references.md §4);
+    the text says plainly that it is the simulation's limit, not the device's. The call log
+    marks it, and the test session fails on it unless a test asked for it.
     """
     return DaqmxStatus(
         DAQmxErrors.ATTR_NOT_SUPPORTED,

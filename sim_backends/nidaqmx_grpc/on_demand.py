@@ -1,7 +1,7 @@
 """Software-timed (on-demand) analog input: a task with no sample clock.
 
 Each read converts every channel once per requested sample, back to back, at the moment
-the read arrives. The world has no clock of its own (DESIGN.md: the DAQ's sample clock
+the read arrives. The world has no clock of its own (docs/simulated-world.md: the DAQ's sample clock
 drives it), so an on-demand task moves it on itself:
 
 - realtime: up to the wall clock (`SimulatedDaq.world_lag_samples`), so a program that

@@ -3,7 +3,7 @@
 responses out.
 
 Only the RPCs the nidaqmx 1.7.0 client issues for what the simulation models are written
-here (reference/nidaqmx.md, "RPCs the real client called"); every other RPC of the 451 is
+here (docs/references.md §4, the RPCs the real client called); every other RPC of the 451 is
 left to the generated base class, which answers UNIMPLEMENTED, and the call log records it.
 Handlers raise `DaqmxStatus`; the interceptor (calllog.py) turns that into the real
 server's error shape. Enum fields come as `x` / `x_raw` oneofs; the client sends `_raw`,
