@@ -73,30 +73,10 @@ def sweep_figure(run_path: Path):
         duty = control["duty_fraction"][()]
         title = f"{f.attrs['protocol']} {f.attrs['run_uid'][:8]} ({f.attrs['status']})"
         direction = steps["direction"][()] if "direction" in steps else np.zeros(len(pressure))
-    # fixed margins: the two panels' labels are known, and a constrained layout costs a
-    # third of the drawing time the user waits for after every sweep
-    fig = new_figure(figsize=(8, 8), layout=None)
-    fig.subplots_adjust(left=0.09, right=0.9, top=0.95, bottom=0.065, hspace=0.22)
-    ax1, ax2 = fig.subplots(2, 1)
+    fig, ax1, ax2 = _fig7_and_regulation(title, "line pressure (kPa)")
     _branches(ax1, pressure, displacement, displacement_std, direction)
-    ax1.set_xlabel("line pressure (kPa)")
-    ax1.set_ylabel("lever displacement towards sample (µm)")
-    ax1.set_title(title)
-    ax1.grid(True, alpha=0.3)
     ax1.legend(loc="best")
-    ax2.plot(t, p, lw=0.8, label="measured pressure")
-    ax2.step(t, sp, where="post", lw=0.8, ls="--", label="setpoint")
-    ax2.set_xlabel("sample-clock time (s)")
-    ax2.set_ylabel("pressure (kPa)")
-    ax2.grid(True, alpha=0.3)
-    twin = ax2.twinx()
-    twin.plot(t, duty, lw=0.5, color="grey", alpha=0.6, label="PWM duty (right axis)")
-    twin.set_ylabel("PWM duty (fraction)")
-    twin.set_ylim(0, 1.05)
-    # one legend for both axes: the duty trace lives on the twin and had none
-    handles, labels = ax2.get_legend_handles_labels()
-    twin_handles, twin_labels = twin.get_legend_handles_labels()
-    ax2.legend(handles + twin_handles, labels + twin_labels, loc="upper left")
+    _regulation(ax2, t, p, sp, duty, steps=True)
     if len(setpoints):
         ax1.set_xlim(left=min(0.0, float(np.nanmin(pressure)) - 0.5))
     return fig
@@ -165,9 +145,7 @@ def ramp_figure(run_path: Path):
         sp = control["setpoint_kpa"][()]
         duty = control["duty_fraction"][()]
         title = f"{f.attrs['protocol']} {f.attrs['run_uid'][:8]} ({f.attrs['status']})"
-    fig = new_figure(figsize=(8, 8), layout=None)
-    fig.subplots_adjust(left=0.09, right=0.9, top=0.95, bottom=0.065, hspace=0.22)
-    ax1, ax2 = fig.subplots(2, 1)
+    fig, ax1, ax2 = _fig7_and_regulation(title, "line pressure, bin mean (kPa)")
     for sign, label, style in ((1, "pressure rising", "o-"), (-1, "pressure falling", "s--")):
         idx = np.flatnonzero(direction == sign)
         if len(idx):
@@ -180,20 +158,40 @@ def ramp_figure(run_path: Path):
                 capsize=1.5,
                 label=label,
             )
-    ax1.set_xlabel("line pressure, bin mean (kPa)")
+    ax1.legend(loc="upper left")
+    _regulation(ax2, t, p, sp, duty, steps=False)
+    return fig
+
+
+def _fig7_and_regulation(title: str, pressure_label: str):
+    """Two panels: displacement vs pressure above, the regulation trace below."""
+    # fixed margins: the two panels' labels are known, and a constrained layout costs a
+    # third of the drawing time the user waits for after every sweep
+    fig = new_figure(figsize=(8, 8), layout=None)
+    fig.subplots_adjust(left=0.09, right=0.9, top=0.95, bottom=0.065, hspace=0.22)
+    ax1, ax2 = fig.subplots(2, 1)
+    ax1.set_xlabel(pressure_label)
     ax1.set_ylabel("lever displacement towards sample (µm)")
     ax1.set_title(title)
     ax1.grid(True, alpha=0.3)
-    ax1.legend(loc="upper left")
-    ax2.plot(t, p, lw=0.8, label="measured pressure")
-    ax2.plot(t, sp, lw=0.8, ls="--", label="setpoint")
-    ax2.set_xlabel("sample-clock time (s)")
-    ax2.set_ylabel("pressure (kPa)")
-    ax2.grid(True, alpha=0.3)
-    twin = ax2.twinx()
-    twin.plot(t, duty, lw=0.5, color="grey", alpha=0.6, label="PWM duty")
+    return fig, ax1, ax2
+
+
+def _regulation(ax, t, pressure_kpa, setpoint_kpa, duty, *, steps: bool) -> None:
+    """Measured pressure and setpoint against the sample clock, PWM duty on the right."""
+    ax.plot(t, pressure_kpa, lw=0.8, label="measured pressure")
+    if steps:
+        ax.step(t, setpoint_kpa, where="post", lw=0.8, ls="--", label="setpoint")
+    else:  # a ramp's setpoint moves every block
+        ax.plot(t, setpoint_kpa, lw=0.8, ls="--", label="setpoint")
+    ax.set_xlabel("sample-clock time (s)")
+    ax.set_ylabel("pressure (kPa)")
+    ax.grid(True, alpha=0.3)
+    twin = ax.twinx()
+    twin.plot(t, duty, lw=0.5, color="grey", alpha=0.6, label="PWM duty (right axis)")
     twin.set_ylabel("PWM duty (fraction)")
     twin.set_ylim(0, 1.05)
-    lines = ax2.get_lines() + twin.get_lines()
-    ax2.legend(lines, [ln.get_label() for ln in lines], loc="upper left")
-    return fig
+    # one legend for both axes: the duty trace lives on the twin
+    handles, labels = ax.get_legend_handles_labels()
+    twin_handles, twin_labels = twin.get_legend_handles_labels()
+    ax.legend(handles + twin_handles, labels + twin_labels, loc="upper left")
