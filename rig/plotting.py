@@ -49,14 +49,18 @@ def prepare() -> None:
 
 
 def plot_sweep(run_path: Path, png_path: Path) -> Path:
-    """Two panels: displacement vs pressure (the Fig. 7 view) and the pressure trace.
-    Drawn by the helper process when `prepare()` started one."""
+    """Two panels: displacement vs pressure (the Fig. 7 view) and the pressure trace."""
+    return _drawn("sweep", sweep_figure, run_path, png_path)
+
+
+def _drawn(kind: str, figure, run_path: Path, png_path: Path) -> Path:
+    """By the helper process when `prepare()` started one, else here."""
     from rig import plot_worker
 
-    drawn = plot_worker.draw("sweep", run_path, png_path)
+    drawn = plot_worker.draw(kind, run_path, png_path)
     if drawn is not None:
         return drawn
-    return save_png(sweep_figure(run_path), png_path)
+    return save_png(figure(run_path), png_path)
 
 
 def sweep_figure(run_path: Path):
@@ -122,14 +126,8 @@ def _branches(ax, pressure, displacement, displacement_std, direction) -> None:
 
 
 def plot_ramp(run_path: Path, png_path: Path) -> Path:
-    """The ramp's binned displacement vs measured pressure, and the pressure trace.
-    Drawn by the helper process when `prepare()` started one."""
-    from rig import plot_worker
-
-    drawn = plot_worker.draw("ramp", run_path, png_path)
-    if drawn is not None:
-        return drawn
-    return save_png(ramp_figure(run_path), png_path)
+    """The ramp's binned displacement vs measured pressure, and the pressure trace."""
+    return _drawn("ramp", ramp_figure, run_path, png_path)
 
 
 def ramp_figure(run_path: Path):
