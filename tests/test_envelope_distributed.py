@@ -134,3 +134,25 @@ def test_study_on_a_scheduler_and_two_workers_gives_the_local_numbers(tmp_path, 
     )
     assert remote.cases == local.cases  # exactly: every run is a pure function of its task
     assert_same_content(tmp_path / "remote.h5", tmp_path / "local.h5")
+
+
+def _worker_settings() -> tuple[str | None, bool]:
+    import dask
+
+    return os.environ.get("MALLOC_TRIM_THRESHOLD_"), dask.config.get(
+        "distributed.worker.profile.enabled"
+    )
+
+
+def test_the_local_cluster_keeps_glibc_adaptive_and_the_profiler_off():
+    """dask's MALLOC_TRIM_THRESHOLD_ made every run's arrays fresh mmaps (bench: 48 % -> 86 %)."""
+    from rig.envelope.executors import start_client
+
+    client, cluster = start_client(1, None)
+    try:
+        ((trim, profiling),) = client.run(_worker_settings).values()
+    finally:
+        client.close()
+        cluster.close()
+    assert trim is None
+    assert profiling is False

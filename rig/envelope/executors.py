@@ -103,19 +103,36 @@ class DaskExecutor:
         pass
 
 
+LOCAL_WORKER_CONFIG = {
+    # dask sets MALLOC_TRIM_THRESHOLD_ in its workers to hand memory back to the OS. Setting
+    # it at all switches off glibc's adaptive mmap threshold, so every model run's arrays
+    # are mmapped and unmapped afresh: page faults that cost the workers 25 % more CPU.
+    "distributed.nanny.pre-spawn-environ": {
+        "OMP_NUM_THREADS": 1,
+        "MKL_NUM_THREADS": 1,
+        "OPENBLAS_NUM_THREADS": 1,
+    },
+    # The statistical profiler samples the worker's stack every 10 ms: no one reads it here.
+    "distributed.worker.profile.enabled": False,
+}
+"""Settings for the workers of our own LocalCluster (a user's scheduler keeps its own)."""
+
+
 def start_client(workers: int | None, scheduler: str | None):
     """A dask client: on an existing scheduler, or on a new LocalCluster of `workers`
     single-threaded worker processes (the kernel holds the GIL: processes, not threads)."""
+    import dask
     from distributed import Client, LocalCluster
 
     if scheduler:
         return Client(scheduler, timeout="10s"), None
-    cluster = LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        host="127.0.0.1",
-        silence_logs=logging.ERROR,  # shutdown chatter is not the user's business
-    )
+    with dask.config.set(LOCAL_WORKER_CONFIG):
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            host="127.0.0.1",
+            silence_logs=logging.ERROR,  # shutdown chatter is not the user's business
+        )
     return Client(cluster), cluster
