@@ -145,6 +145,7 @@ def run_scan(
     retrace: bool = False,
     subscribers=(),
     extra_attrs: dict[str, str] | None = None,
+    sample_phases: int = 1,
 ) -> RunOutcome[ScanResult]:
     """The scan with values already parsed, through the engine.
 
@@ -160,6 +161,7 @@ def run_scan(
         "cantilever": cantilever,
         "sample": sample,
         "retrace": retrace,
+        "sample_phases": sample_phases,
     }
     options = RunOptions(
         out=out,
@@ -234,6 +236,7 @@ def prepare_scan(
         speed_limit=speed_limit,
         sample_rate_hz=config["daq"]["sample_rate"],
         retrace=retrace,
+        sample_phases=values.get("sample_phases", 1),
     )
     simulated = not is_hardware(backend)
     spec = RunSpec(
@@ -254,6 +257,7 @@ def prepare_scan(
                     "cantilever": cantilever,
                     "sample": sample,
                     "retrace": retrace,
+                    "sample_phases": values.get("sample_phases", 1),
                 }
             ),
             **(extra_attrs or {}),  # e.g. the envelope a `--speed max` came from

@@ -12,6 +12,7 @@ Heights are in metres, up positive, relative to the trench floor at the origin.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -35,6 +36,17 @@ class GratingSample:
         profile = np.interp(local, knots_x, knots_z)
         return profile + self.tilt_x * x_m + self.tilt_y * y_m + self.offset_m
 
+    def corners_m(self, x_lo_m: float, x_hi_m: float) -> np.ndarray:
+        """X of every corner of the profile (where its slope changes) in [x_lo, x_hi]."""
+        knots_x, _ = self.geometry.period_knots_m()
+        inner = knots_x[1:-1]  # mid-trench ends are not corners
+        pitch = self.geometry.pitch_m
+        first = math.floor((x_lo_m - self.phase_m) / pitch)
+        last = math.floor((x_hi_m - self.phase_m) / pitch)
+        starts = self.phase_m + pitch * np.arange(first, last + 1)
+        corners = (starts[:, None] + inner[None, :]).ravel()
+        return corners[(corners >= x_lo_m) & (corners <= x_hi_m)]
+
 
 @dataclass(frozen=True)
 class GlassSample:
@@ -44,6 +56,9 @@ class GlassSample:
 
     def height_m(self, x_m: np.ndarray, y_m: np.ndarray | float) -> np.ndarray:
         return self.tilt_x * np.asarray(x_m) + self.tilt_y * y_m + self.offset_m + 0.0 * x_m
+
+    def corners_m(self, x_lo_m: float, x_hi_m: float) -> np.ndarray:
+        return np.empty(0)  # flat: linear between any two samples
 
 
 SAMPLES = {"grating": GratingSample, "glass": GlassSample}

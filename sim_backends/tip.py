@@ -67,8 +67,14 @@ class Tip:
         return self.effective_pressure_factor * line_pressure_pa
 
     def downward_displacement_m(
-        self, line_pa: np.ndarray, surface_m: np.ndarray | None, out_m: np.ndarray
+        self,
+        line_pa: np.ndarray,
+        surface_m: np.ndarray | None,
+        out_m: np.ndarray,
+        corners: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
+        """`corners`: (time after the previous sample s, height m) of surface knots between
+        the samples (the sample's edges), passed on to the dynamic model."""
         near = surface_m is not None and (
             float(surface_m.max()) > self._free_eta2_m - self.params.engage_reach_m
         )
@@ -84,6 +90,11 @@ class Tip:
             self._simulator = CantileverSimulator(
                 self.model, surface_height_m=float(surface_m[0]), air_pressure_pa=p_eff
             )
-        eta2, in_contact = self._simulator.advance(surface_m, p_eff, self.sample_period_s)
+            if corners is not None:  # it starts at rest on the first sample: none before it
+                later = corners[0] >= self.sample_period_s
+                corners = (corners[0][later], corners[1][later])
+        eta2, in_contact = self._simulator.advance(
+            surface_m, p_eff, self.sample_period_s, between_samples=corners
+        )
         np.negative(eta2, out=out_m)
         self.last_in_contact = in_contact

@@ -82,6 +82,8 @@ class SimWorld:
         self.sample_index = 0
         self.commanded_duty_fraction = 0.0
         self._scratch: dict[int, np.ndarray] = {}
+        self._under_tip: tuple = ()
+        self._previous_under_tip: tuple[float, float, float] | None = None
 
     @property
     def time_s(self) -> float:
@@ -150,7 +152,8 @@ class SimWorld:
         for client in self.stage_clients:
             client.after_block(t0, stage_um)
         surface = self._surface_under_tip(stage_um, surface_m)
-        self.tip.downward_displacement_m(line_pa, surface, displacement_m)
+        corners = None if surface is None else self._corners_between_samples(surface)
+        self.tip.downward_displacement_m(line_pa, surface, displacement_m, corners)
         self.pickup.output_v(displacement_m, noise[1], pickup_v)
         for row, terminal in enumerate(signals):
             name = self.wiring.source_of(terminal)  # what is wired to that terminal
@@ -189,12 +192,51 @@ class SimWorld:
         z_m = self.stage.true_m("z", stage_um[2])
         top_m = float(z_m.max()) - self.params.surface_below_tip_at_z0_m
         if top_m + 1e-6 < -self.params.tip.engage_reach_m:  # grating steps are < 1 µm
+            self._previous_under_tip = None
             return None
         x_m = self.stage.true_m("x", stage_um[0])
         y_m = self.stage.true_m("y", stage_um[1])
         np.subtract(z_m, self.params.surface_below_tip_at_z0_m, out=out_m)
+        self._under_tip = (x_m, y_m, out_m.copy())  # for the corners between samples
         out_m += self.sample.height_m(x_m, y_m)
         return out_m
+
+    def _corners_between_samples(self, surface_m: np.ndarray) -> tuple | None:
+        """(time after the block's previous sample, height) of every profile corner the tip
+        passes between two samples, or None.
+
+        The tip's model takes the surface as linear between its knots. With samples alone,
+        an edge shorter than a sample's travel (the grating's 20 nm fall is 2 µs at 10 mm/s,
+        a sample 5 µs) would reach the tip slowed down, and so would its bounce. The stage
+        moves linearly between samples; at each corner crossed the surface's exact height
+        becomes a knot.
+        """
+        x_m, y_m, base_m = self._under_tip
+        previous = self._previous_under_tip
+        self._previous_under_tip = (float(x_m[-1]), float(y_m[-1]), float(base_m[-1]))
+        if previous is None:
+            return None
+        xs = np.concatenate(([previous[0]], x_m))
+        corners = self.sample.corners_m(float(xs.min()), float(xs.max()))
+        if corners.size == 0:
+            return None
+        lo, hi = np.minimum(xs[:-1], xs[1:]), np.maximum(xs[:-1], xs[1:])
+        first = np.searchsorted(corners, lo, side="right")
+        counts = np.searchsorted(corners, hi, side="left") - first
+        total = int(counts.sum())
+        if total <= 0:
+            return None
+        counts = np.maximum(counts, 0)
+        interval = np.repeat(np.arange(counts.size), counts)
+        within = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
+        at = corners[first[interval] + within]
+        frac = (at - xs[interval]) / (xs[interval + 1] - xs[interval])
+        ys = np.concatenate(([previous[1]], y_m))
+        bases = np.concatenate(([previous[2]], base_m))
+        y_at = ys[interval] + frac * (ys[interval + 1] - ys[interval])
+        base_at = bases[interval] + frac * (bases[interval + 1] - bases[interval])
+        times = (interval + frac) / self.sample_rate_hz
+        return times, base_at + self.sample.height_m(at, y_at)
 
     def command_stage(self, axis: str, target_um: float) -> None:
         """The stage's set-point for one axis from now on (its loop then settles there)."""

@@ -156,7 +156,8 @@ def _measurement(args, spec, path: Path):
         for cantilever in spec.cantilevers:
             rows += measure_ladder(
                 config, cantilever, tuple(sorted(spec.pressures_pa)), ladder, scans,
-                seed=args.seed, calibration_dir=args.calibration_dir,
+                tolerance_m=spec.settings.tolerance_m, seed=args.seed,
+                calibration_dir=args.calibration_dir,
                 progress=lambda m: print(m, file=sys.stderr, flush=True),
             )  # fmt: skip
         return beside_model(rows, envelopes, spec.presets[0], ladder)

@@ -1,19 +1,35 @@
 """`rig envelope --measure`: the critical speed measured on the rig by a ladder of real scans.
 
 For each pressure, grating scans (rig.scan_run.run_scan, the ordinary scan with its run
-file) go up a ladder of speeds; the signal-based contact-loss detector (rig/analysis/
-contact.py) judges each scan's first line. The detector has false alarms (its threshold is
-set for 1 % per pass from the noise; on the simulated rig it flags a lone sample now and
-then), so one flagged rung followed by a kept one is an isolated loss, recorded but not the
-end: the ladder stops at two lost rungs in a row, and the measured critical speed is the
-fastest kept rung below them. On the simulated rig the
-tip is the dynamic model under the world's preset (tuned), so the modelled v_c of that preset
-is what it is shown beside.
+file) go up a ladder of speeds, and each scan's first line is judged by the model study's
+own criterion, from the recorded signal alone: the signal-based contact-loss detector
+(rig/analysis/contact.py) places the grating on the data and gives, sample by sample, the
+tip's height above the surface it touches. After the first grating period of travel (the
+start-up transient, as in the model run):
 
-The two criteria are not the same: the detector flags any flight it can see in the samples
-(200 kS/s: a flight shorter than ~5 us is invisible), the model's criterion is the bounce and
-rms error against the tolerance. Agreement within one rung is the check, and it is reported,
-not assumed.
+* measured bounce = the largest height above the surface (the detector's gap);
+* measured rms height error = rms of the height minus the fitted surface (the trace the
+  tip draws quasi-statically: the data's own step height and offset).
+
+Each rung scans SAMPLE_PHASES lines, each started a fraction of a sample's travel further
+on, so the lines sample the tip's response to the edges at that many phases of the clock;
+the rung's bounce is the largest over its lines, its rms over all of them.
+
+A rung is kept when both are within the tolerance; the ladder stops at the first rung that
+is not, and the measured critical speed is the fastest kept rung below it. The noise adds
+to the largest gap (about 4 sigma over a line: 4-5 nm on the simulated rig), so a tolerance
+near the noise cannot be resolved; every rung records the detector's noise and threshold.
+
+The detector's own verdict (any flight it can see, `contact_lost`) is recorded per rung
+too. It is not the criterion: brief flights at the falling edges happen well below the
+critical speed (the issue's rule for the model, applied to the rig alike).
+
+The rig samples at 200 kS/s. A bounce that rings at the stiff lever's 650 kHz is seen at
+a few samples per cycle, so one line's largest gap depends on where the samples fall (10
+to 21 nm at 10 mm/s where the peak is 25 nm): hence the phases. The soft lever (13 kHz)
+is sampled finely. On the simulated rig the tip is
+the dynamic model under the world's preset (tuned): the modelled v_c of that preset is
+what the measured one is shown beside.
 """
 
 from __future__ import annotations
@@ -28,6 +44,64 @@ from rig.config import RigConfig
 from rig.parameters import parse_all
 from rig.protocols import grating_scan
 
+SAMPLE_PHASES = 8
+"""Lines per rung, each started 1/8 of a sample's travel further on (equivalent-time
+sampling): the stiff lever's bounce rings at ~650 kHz, which 200 kS/s sees at a few
+samples per cycle; over 8 phases the largest gap comes within ~20 % of the peak."""
+
+
+def judge_line(
+    time_s: np.ndarray, stage_x_m: np.ndarray, height_m: np.ndarray, tolerance_m: float
+) -> dict:
+    """The model's two figures measured on one recorded line (SI in, nm in the dict)."""
+    from rig.analysis.contact import detect_contact_loss
+
+    report = detect_contact_loss(time_s, stage_x_m, height_m)
+    x = np.asarray(stage_x_m, dtype=float)
+    judged = (np.abs(x - x[0]) >= report.reference.pitch) & np.isfinite(report.gap_m)
+    if np.count_nonzero(judged) < 16:
+        raise ValueError("the line is shorter than two grating periods: nothing to judge")
+    bounce = float(np.max(report.gap_m[judged]))
+    error = np.asarray(height_m, dtype=float)[judged] - report.reference.height_at(x[judged])
+    rms = float(np.sqrt(np.mean(error**2)))
+    return {
+        "bounce_nm": bounce * 1e9,
+        "rms_height_error_nm": rms * 1e9,
+        "within_tolerance": bool(bounce <= tolerance_m and rms <= tolerance_m),
+        "contact_lost": bool(report.contact_lost),
+        "detected_out_of_contact_us": report.time_out_of_contact_s * 1e6,
+        "noise_rms_nm": report.noise_rms_m * 1e9,
+        "threshold_nm": report.threshold_m * 1e9,
+    }
+
+
+def judge_lines(lines, tolerance_m: float) -> dict:
+    """The figures over several lines of one rung: the largest bounce, the rms over all."""
+    judged = [
+        judge_line(line.time_s, line.x_um * 1e-6, line.height_m, tolerance_m) for line in lines
+    ]
+    bounce = max(j["bounce_nm"] for j in judged)
+    rms = math.sqrt(sum(j["rms_height_error_nm"] ** 2 for j in judged) / len(judged))
+    return {
+        "lines": len(judged),
+        "bounce_nm": bounce,
+        "rms_height_error_nm": rms,
+        "within_tolerance": bool(bounce <= tolerance_m * 1e9 and rms <= tolerance_m * 1e9),
+        "contact_lost": any(j["contact_lost"] for j in judged),
+        "detected_out_of_contact_us": sum(j["detected_out_of_contact_us"] for j in judged),
+        "noise_rms_nm": max(j["noise_rms_nm"] for j in judged),
+        "threshold_nm": max(j["threshold_nm"] for j in judged),
+    }
+
+
+def _judge_outcome(outcome, tolerance_m: float) -> dict:
+    if outcome.status != "complete" or outcome.result is None or not outcome.result.lines:
+        return {"within_tolerance": False, "error": outcome.error or outcome.status}
+    try:
+        return judge_lines(outcome.result.lines, tolerance_m)
+    except ValueError as exc:
+        return {"within_tolerance": False, "error": str(exc)}
+
 
 def measure_ladder(
     config: RigConfig,
@@ -36,6 +110,7 @@ def measure_ladder(
     speeds_m_per_s: np.ndarray,
     out_dir: Path,
     *,
+    tolerance_m: float,
     seed: int | None = None,
     calibration_dir: Path | None = None,
     progress: Callable[[str], None] | None = None,
@@ -54,42 +129,43 @@ def measure_ladder(
             )
             outcome = run_scan(
                 config, values, out_dir, cantilever=cantilever, seed=seed,
-                calibration_dir=calibration_dir,
+                calibration_dir=calibration_dir, lines=SAMPLE_PHASES,
+                sample_phases=SAMPLE_PHASES,
             )  # fmt: skip
-            line = {}
-            if outcome.result is not None:
-                line = outcome.result.analysis["passes"][0].get("first_line", {})
-            lost = bool(line.get("contact_lost", True)) or outcome.status != "complete"
+            verdict = _judge_outcome(outcome, tolerance_m)
             rungs.append(
                 {
                     "speed_m_per_s": float(speed),
-                    "contact_lost": lost,
                     "run_file": str(outcome.path),
                     "run_uid": outcome.run_uid,
                     "status": outcome.status,
-                    "detected_out_of_contact_us": line.get("time_out_of_contact_us"),
+                    **verdict,
                 }
             )
             if progress is not None:
+                figures = (
+                    f"bounce {verdict['bounce_nm']:.1f} nm, rms error "
+                    f"{verdict['rms_height_error_nm']:.1f} nm"
+                    if "bounce_nm" in verdict
+                    else verdict.get("error", "")
+                )
                 progress(
                     f"measure: {cantilever} lever, {pressure:g} Pa, {speed * 1e3:.4g} mm/s: "
-                    f"contact {'LOST' if lost else 'kept'}"
+                    f"{figures}: {'kept' if verdict['within_tolerance'] else 'REFUSED'}"
                 )
-            if len(rungs) >= 2 and rungs[-1]["contact_lost"] and rungs[-2]["contact_lost"]:
+            if not verdict["within_tolerance"]:
                 break
-        losses = [r["contact_lost"] for r in rungs]
-        end = next((i for i in range(len(losses) - 1) if losses[i] and losses[i + 1]), None)
-        if end is None and losses and losses[-1]:
-            end = len(losses) - 1  # the last rung lost, with nothing above it to confirm
-        below = rungs if end is None else rungs[:end]
-        kept = [r["speed_m_per_s"] for r in below if not r["contact_lost"]]
+        kept = [r["speed_m_per_s"] for r in rungs if r["within_tolerance"]]
+        refused = [r["speed_m_per_s"] for r in rungs if not r["within_tolerance"]]
+        flights = [r["speed_m_per_s"] for r in rungs if r.get("contact_lost")]
         results.append(
             {
                 "cantilever": cantilever,
                 "pressure_pa": float(pressure),
+                "tolerance_nm": tolerance_m * 1e9,
                 "measured_critical_speed_m_per_s": kept[-1] if kept else None,
-                "first_lost_m_per_s": None if end is None else rungs[end]["speed_m_per_s"],
-                "isolated_losses_m_per_s": [r["speed_m_per_s"] for r in below if r["contact_lost"]],
+                "first_refused_m_per_s": refused[0] if refused else None,
+                "first_detected_flight_m_per_s": flights[0] if flights else None,
                 "rungs": rungs,
             }
         )
@@ -122,16 +198,29 @@ def beside_model(measured: list[dict], envelopes, preset: str, ladder: np.ndarra
     return out
 
 
+def _speed(v: float | None, none: str) -> str:
+    return none if v is None else f"{v * 1e3:.4g} mm/s"
+
+
 def format_measured(rows: list[dict]) -> str:
-    lines = ["| lever | preset | pressure | measured v_c | modelled v_c | within one rung |"]
-    lines.append("|---|---|---|---|---|---|")
+    lines = [
+        "| lever | preset | pressure | measured v_c | first refused rung | modelled v_c "
+        "| within one rung | first flight the detector saw |"
+    ]
+    lines.append("|---|---|---|---|---|---|---|---|")
     for r in rows:
-        meas = r["measured_critical_speed_m_per_s"]
-        model = r["modelled_critical_speed_m_per_s"]
         lines.append(
             f"| {r['cantilever']} | {r['preset']} | {r['pressure_pa']:g} Pa | "
-            f"{'below the ladder' if meas is None else f'{meas * 1e3:.4g} mm/s'} | "
-            f"{'—' if model is None else f'{model * 1e3:.4g} mm/s'} | "
-            f"{'yes' if r['agree_within_one_step'] else 'no'} |"
+            f"{_speed(r['measured_critical_speed_m_per_s'], 'below the ladder')} | "
+            f"{_speed(r['first_refused_m_per_s'], 'none')} | "
+            f"{_speed(r['modelled_critical_speed_m_per_s'], '—')} | "
+            f"{'yes' if r['agree_within_one_step'] else 'no'} | "
+            f"{_speed(r['first_detected_flight_m_per_s'], 'none')} |"
         )
+    tolerance = {r["tolerance_nm"] for r in rows}
+    lines.append("")
+    lines.append(
+        f"measured: bounce and rms height error of each scan's first line within "
+        f"{', '.join(f'{t:g}' for t in sorted(tolerance))} nm (the model's criterion)"
+    )
     return "\n".join(lines)

@@ -88,10 +88,19 @@ class ScanPlan:
     sample_rate_hz: float = 200_000.0
     retrace: bool = False
     """Also record each line scanned back (its own group and image)."""
+    sample_phases: int = 1
+    """Lines start 1/sample_phases of a sample's travel apart, cycling: N lines then sample
+    the surface, and the tip's response to each edge, at N phases of the sample clock
+    (equivalent-time sampling of a response that rings faster than the clock)."""
 
     @property
     def passes(self) -> int:
         return len(self.pass_pressures_pa)
+
+    def line_start_um(self, line_index: int) -> float:
+        """Where line `line_index` starts along X (true µm)."""
+        phase = (line_index % self.sample_phases) / self.sample_phases
+        return self.x_start_um + phase * self.speed_um_s / self.sample_rate_hz
 
 
 def plan(
@@ -108,6 +117,7 @@ def plan(
     expected_surface_z_um: float = 8.0,
     sample_rate_hz: float = 200_000.0,
     retrace: bool = False,
+    sample_phases: int = 1,
 ) -> ScanPlan:
     """The checked plan; UsageError (with the limit in it) for anything the rig cannot do.
 
@@ -116,6 +126,8 @@ def plan(
     """
     if not 1 <= lines <= 1024:
         raise UsageError(f"--lines {lines} must be between 1 and 1024")
+    if not 1 <= sample_phases <= lines:
+        raise UsageError(f"{sample_phases} sample phases need as many lines (there are {lines})")
     speed, length = values["speed"], values["length"]
     spacing = values["line_spacing"]
     if lines > 1 and spacing <= 0:
@@ -172,6 +184,7 @@ def plan(
         expected_surface_z_um=expected_surface_z_um,
         sample_rate_hz=sample_rate_hz,
         retrace=retrace,
+        sample_phases=sample_phases,
     )
 
 
@@ -322,7 +335,7 @@ def run(
             )
         for line_index, y in enumerate(scan.y_positions_um):
             hw.wait_at(
-                x=scan.x_start_um / hw.x_scale,
+                x=scan.line_start_um(line_index) / hw.x_scale,
                 y=y / hw.y_scale,
                 tolerance_um=scan.settle_tolerance_um,
             )
@@ -349,7 +362,8 @@ def acquire_line(
 ):
     """One line at constant speed: trace (+X), or retrace (back from the end, -X)."""
     loop = hw.loop
-    start, stop = scan.x_start_um, scan.x_start_um + scan.length_um
+    start = scan.line_start_um(line_index)
+    stop = start + scan.length_um
     if retrace:
         start, stop = stop, start
     first_sample = loop.daq.samples_acquired

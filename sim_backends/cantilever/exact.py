@@ -253,12 +253,15 @@ class CantileverSimulator:
         *,
         out_eta2_m: np.ndarray | None = None,
         out_in_contact: np.ndarray | None = None,
+        between_samples: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Advance by len(surface_height_m) samples; return (eta2 [m], in_contact [bool]).
 
         surface_height_m[i] is delta at t + (i+1) * sample_period_s; delta is linear between
-        samples and starts from the last height of the previous call. The pressure is held
-        over the block. Pass preallocated `out_*` arrays to avoid allocation per block.
+        its knots and starts from the last height of the previous call. The knots are the
+        samples, plus `between_samples` = (times after t in s, heights in m) if given: the
+        surface's corners between samples. The pressure is held over the block. Pass
+        preallocated `out_*` arrays to avoid allocation per block.
         """
         heights = np.ascontiguousarray(surface_height_m, dtype=float)
         n = heights.size
@@ -270,12 +273,22 @@ class CantileverSimulator:
         knot_d = np.empty(n + 1)
         knot_d[0] = self._last_height_m
         knot_d[1:] = heights
+        out_times = times[1:]
+        if between_samples is not None and between_samples[0].size:
+            extra_t, extra_d = between_samples
+            steps = extra_t / sample_period_s
+            # strictly between samples: a knot twice at one time would be a zero-length segment
+            inside = (np.abs(steps - np.round(steps)) > 1e-9) & (steps > 0.0) & (steps < n)
+            knot_t = np.concatenate((times, extra_t[inside]))
+            order = np.argsort(knot_t, kind="stable")
+            times = np.ascontiguousarray(knot_t[order])
+            knot_d = np.ascontiguousarray(np.concatenate((knot_d, extra_d[inside]))[order])
         out_q = np.empty((n, 4))
         out_v = np.empty((n, 4))
         contact = np.empty(n, dtype=np.int8)
         pressure = float(effective_air_pressure_pa)
         ev_t, _ = _run(
-            self._model, self.parameters, times, knot_d, times[1:], pressure, sample_period_s,
+            self._model, self.parameters, times, knot_d, out_times, pressure, sample_period_s,
             self._q, self._v, self._status, out_q, out_v, contact, 64 + 4 * n, self._compiled,
         )  # fmt: skip
         self.events_total += ev_t.size
