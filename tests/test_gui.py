@@ -219,12 +219,14 @@ def test_scripted_bad_input_is_one_line_and_exit_2_without_a_window(tmp_path):
 
 
 def test_an_opened_scan_shows_its_lines_its_image_and_where_contact_was_lost(window, tmp_path):
-    # 5.6 mm/s: fast enough that the stiff lever loses contact after some edges
+    # 20 mm/s: fast enough that the stiff lever is seen to lose contact after the falls
+    # (at 200 kS/s a sample is 100 nm of travel; slower, its microsecond flights slip
+    # between the samples)
     done = rig.run(
         "grating-scan",
         lines=1,
         length="20um",
-        speed="5600um/s",
+        speed="20000um/s",
         compare_air="300Pa",
         out=tmp_path,
         pace="fast",

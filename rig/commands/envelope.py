@@ -7,8 +7,10 @@
                  [--measure [--config FILE.toml] [--seed N] [--calibration-dir DIR]]
 
 --measure also runs a ladder of real scans (the --map-speeds speeds of --speeds, at each
-pressure) on the rig of --config (the simulated rig by default) and puts the critical speed
-the contact-loss detector finds beside the modelled one.
+pressure) on the rig of --config (the simulated rig by default), judges each rung from its
+recorded signal by the model's criterion (bounce and rms height error within --tolerance,
+from the contact-loss detector's surface), and puts the measured critical speed beside the
+modelled one.
 
 Every model run is a dask task (LocalCluster of --workers processes by default); the study
 file keeps each run as it arrives, so a killed study continues with --resume (docs/envelope.md).

@@ -1,7 +1,7 @@
 """`rig envelope --measure`: the critical speed measured on the rig by a ladder of real scans.
 
 For each pressure, grating scans (rig.scan_run.run_scan, the ordinary scan with its run
-file) go up a ladder of speeds, and each scan's first line is judged by the model study's
+file) go up a ladder of speeds, and each scan's lines are judged by the model study's
 own criterion, from the recorded signal alone: the signal-based contact-loss detector
 (rig/analysis/contact.py) places the grating on the data and gives, sample by sample, the
 tip's height above the surface it touches. After the first grating period of travel (the
@@ -220,7 +220,8 @@ def format_measured(rows: list[dict]) -> str:
     tolerance = {r["tolerance_nm"] for r in rows}
     lines.append("")
     lines.append(
-        f"measured: bounce and rms height error of each scan's first line within "
-        f"{', '.join(f'{t:g}' for t in sorted(tolerance))} nm (the model's criterion)"
+        f"measured: largest bounce and rms height error over each rung's {SAMPLE_PHASES} "
+        f"lines (at {SAMPLE_PHASES} phases of the sample clock) within "
+        f"{', '.join(f'{t:g}' for t in sorted(tolerance))} nm, the model's criterion"
     )
     return "\n".join(lines)
