@@ -2,8 +2,9 @@
 
 At 10 mm/s the grating's 20 nm fall lasts 2 µs, a 200 kS/s sample 5 µs. The tip's model
 takes the surface as linear between its knots; with the samples as the only knots it
-would see the fall stretched over a whole sample, and respond to another surface. The world adds a knot
-at every profile corner the tip passes between samples (sim_backends/world.py).
+would see the fall stretched over a whole sample, and respond to another surface. The
+world adds a knot at every profile corner the tip passes between samples
+(sim_backends/world.py).
 """
 
 import numpy as np
