@@ -69,7 +69,7 @@ class SimWorld:
         self.pressure_sensor = SimulatedPressureSensor(
             self.params.pressure_sensor, self.sample_rate_hz
         )
-        self.lever = QuasiStaticLever(self.params.lever)
+        self.lever = QuasiStaticLever(self.params.lever, self.params.tip.cantilever)
         self.tip = Tip(self.params.tip, self.lever, 1.0 / self.sample_rate_hz)
         self.stage = WorldStage(self.params.stage, self.sample_rate_hz)
         self.stage_clients: list = []

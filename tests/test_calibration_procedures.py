@@ -14,6 +14,7 @@ from rig.calibrations.pressure_zero import run_pressure_zero
 from rig.commands.calibrate import AERO_PARAMETERS
 from rig.config import load_config
 from rig.parameters import parse_all
+from sim_backends.cantilever.parameters import TABLE_1
 from sim_backends.lever_quasistatic import QuasiStaticLeverParameters
 from sim_backends.pressure_sensor import PressureSensorParameters
 from tests.conftest import run_rig, sim_config
@@ -45,7 +46,8 @@ def test_aero_recovers_slope_and_lift_off(tmp_path, seed):
     records = store_for(None).current()
     record, _ = aero_values(outcome.result, records, "stiff")
     lever = QuasiStaticLeverParameters()
-    true_slope = lever.duct_effective_area_m2 / lever.free_tip_stiffness_n_per_m * 1e9  # µm/kPa
+    stiff_n_per_m = TABLE_1["stiff"].spring_constant_n_per_m  # the lever the world holds
+    true_slope = lever.duct_effective_area_m2 / stiff_n_per_m * 1e9  # µm/kPa
     true_lift_kpa = lever.lift_onset_pressure_pa / 1e3
     assert (
         abs(record["rise_slope_um_per_kpa"] - true_slope)

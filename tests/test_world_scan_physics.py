@@ -3,8 +3,10 @@
 import numpy as np
 import pytest
 
+from sim_backends.cantilever.parameters import TABLE_1
 from sim_backends.cantilever.statics import contact_transmission
 from sim_backends.sample import GlassSample, GratingSample
+from sim_backends.tip import TipParameters
 from sim_backends.world import SIGNALS, SimWorld, WorldParameters
 from sim_backends.world_stage import WorldStage, WorldStageParameters
 
@@ -91,6 +93,35 @@ def test_far_from_the_sample_the_lever_is_quasi_static():
     out = np.empty((len(SIGNALS), 2000))
     world.advance(out, SIGNALS)
     assert not world.tip.dynamic and world.tip.last_in_contact is None
+
+
+@pytest.mark.parametrize(("cantilever", "spring_n_per_m"), [("stiff", 40.0), ("soft", 0.2)])
+def test_the_free_lever_under_the_jet_deflects_with_the_held_levers_stiffness(
+    cantilever, spring_n_per_m
+):
+    """Free tip, far from the glass: x = A_duct P / k with the Table 1 k of the lever held
+    (soft: 0.2 N/m). Tolerance 1e-9 relative: the quasi-static map is this formula, and
+    what is checked is that the world gives it the installed lever's spring constant."""
+    world = SimWorld(WorldParameters(tip=TipParameters(cantilever=cantilever)), seed=0)
+    area = world.params.lever.duct_effective_area_m2
+    line_pa = np.array([10.0, 50.0, 100.0])  # the soft lever stays off the 8 µm glass
+    out = np.empty_like(line_pa)
+    world.tip.downward_displacement_m(line_pa, None, out)
+    assert out == pytest.approx(area * line_pa / spring_n_per_m, rel=1e-9)
+    # the same force as the dynamic model's air force: p_eff x plan area = A_duct x P
+    row = TABLE_1[cantilever]
+    force_n = world.tip.effective_pressure_pa(100.0) * row.length_m * row.width_m
+    assert force_n == pytest.approx(area * 100.0, rel=1e-12)
+
+
+def test_the_soft_lever_rests_on_the_glass_above_about_0_12_kpa():
+    world = SimWorld(WorldParameters(tip=TipParameters(cantilever="soft")), seed=0)
+    gap = world.params.lever.glass_gap_m
+    touch_pa = gap * 0.2 / world.params.lever.duct_effective_area_m2
+    assert touch_pa == pytest.approx(120.0, rel=1e-6)
+    out = np.empty(2)
+    world.tip.downward_displacement_m(np.array([150.0, 5000.0]), None, out)
+    assert out == pytest.approx([gap, gap], rel=1e-12)
 
 
 def test_stage_monitor_signals_read_the_sensor_in_volts():
