@@ -43,9 +43,12 @@ BANDS: dict[str, dict[str, Band]] = {
         "sensitivity_nm_per_v": Band(10.0, 10_000.0, "pickup linear range vs the ±10 V input"),
     },
     "aero": {
-        # the air pushes the lever towards the sample: a rise slope must be positive, and
-        # more than 10 µm/kPa would take a lever past its pickup's range within 1 kPa
-        "rise_slope_um_per_kpa": Band(1e-4, 10.0, "pickup range over the sensor's 50 kPa"),
+        # the air pushes the lever towards the sample: a rise slope must be positive; the
+        # soft lever (0.2 N/m) rises ~67 µm/kPa, and more than 1000 µm/kPa would take a
+        # lever across its pickup's ±6 µm within the 0.005 kPa the loop can still regulate
+        "rise_slope_um_per_kpa": Band(
+            1e-4, 1000.0, "pickup range over the sensor's 50 kPa, and over the loop's 5 Pa"
+        ),
         "lift_off_pressure_kpa": Band(0.0, 50.0, f"{_MPXV5050GP}: pressure range 0..50 kPa"),
         # force per kPa over 1 kPa on the plan area: the duct is 0.2 mm across, a lever
         # plan area ~4e-9 m², so a factor of 0 or several hundred is not an air stream

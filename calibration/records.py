@@ -5,8 +5,9 @@ rig, the components it was made with, method, the run file it came from, the rec
 supersedes, the records it was built on) and a [values] table of numbers whose names
 carry their units. Extra tables (e.g. [fit] residuals) are kept as they are. A folder of
 records is the calibration history of a rig: for each slot (a kind, and for deflection
-records also which sensitivity: free lever or in contact), the newest record is current
-and every older one stays.
+records also which sensitivity: free lever or in contact), the newest record made with
+the installed components is current (the newest of the slot where none is), and every
+older one stays.
 
 One store serves reading and writing (`store_for`): the next procedure and the next run
 read the records the last procedure wrote. The shipped records of the simulated rig live
@@ -62,11 +63,11 @@ KINDS: dict[str, KindSpec] = {
     ),
     "aero": KindSpec(
         ("cantilever", "holder"),
+        # no lift-off numbers required: a sweep on the soft lever's linear rise has none
+        # (the record says lift_off_not_reached_below_kpa instead)
         (
             "rise_slope_um_per_kpa",
             "rise_slope_uncertainty_um_per_kpa",
-            "lift_off_pressure_kpa",
-            "lift_off_uncertainty_kpa",
             "effective_pressure_factor",
         ),
         "rig calibrate aero",
@@ -150,6 +151,14 @@ class CalibrationRecord:
     def embedded(self) -> dict[str, Any]:
         """What a run file stores of the record: all of it, and the text as written."""
         return {"path": self.path, "record": self.record, "values": self.values, "toml": self.text}
+
+
+def made_with(record: CalibrationRecord, components: dict[str, str]) -> bool:
+    """Whether the record was made with these components (every role its kind names)."""
+    return all(
+        record.components.get(role) == components.get(role)
+        for role in KINDS[record.kind].components
+    )
 
 
 def _parse_date(text: str, path: str) -> datetime:
@@ -295,12 +304,32 @@ class CalibrationStore:
             found = [r for r in found if r.kind == kind]
         return sorted(found, key=lambda r: (r.date, r.id))
 
-    def current(self, *, now: datetime | None = None) -> dict[str, CalibrationRecord]:
-        """The newest record of each slot (see `slot_name`)."""
+    def current(
+        self, *, now: datetime | None = None, components: dict[str, str] | None = None
+    ) -> dict[str, CalibrationRecord]:
+        """The newest record of each slot (see `slot_name`).
+
+        With `components` (the installed ones, by role): per slot the newest record made
+        with them (every role its kind names), and only where the slot has none, the
+        newest record of the slot (the caller's staleness rules then judge the mismatch).
+        """
         current: dict[str, CalibrationRecord] = {}
+        matching: dict[str, CalibrationRecord] = {}
         for r in self.records(now=now):
             current[r.slot] = r  # sorted oldest first: the last one wins
-        return current
+            if components is not None and made_with(r, components):
+                matching[r.slot] = r
+        return {**current, **matching}
+
+    def current_per_components(self, *, now: datetime | None = None) -> list[CalibrationRecord]:
+        """Per slot, the newest record of each set of components it was made with (the
+        stiff and the soft lever's aero records side by side), in slot order."""
+        newest: dict[tuple, CalibrationRecord] = {}
+        for r in self.records(now=now):
+            roles = KINDS[r.kind].components
+            newest[(r.slot, tuple(r.components.get(role, "") for role in roles))] = r
+        order = {slot: i for i, slot in enumerate(dict.fromkeys(k[0] for k in newest))}
+        return sorted(newest.values(), key=lambda r: order[r.slot])
 
     def history(self, slot: str) -> list[CalibrationRecord]:
         """The records of one slot ('deflection' is the free-lever gain), oldest first."""
@@ -344,7 +373,13 @@ class CalibrationStore:
         self.directory.mkdir(parents=True, exist_ok=True)
         now = now or datetime.now(UTC)
         slot = slot_name(kind, sensitivity)
-        previous = self.current(now=now).get(slot) if any(self.directory.glob("*.toml")) else None
+        # the record it supersedes: the newest of its slot made with the same components,
+        # or where there is none, the newest of its slot
+        previous = (
+            self.current(now=now, components=components).get(slot)
+            if any(self.directory.glob("*.toml"))
+            else None
+        )
         stamp = now.strftime("%Y%m%dT%H%M%S%fZ")
         record_id = f"{kind}-{stamp}"
         record: dict[str, Any] = {

@@ -4,9 +4,13 @@ A run names the slots it needs: a kind, or for the deflection sensitivity which 
 ("deflection" is the free-lever gain a sweep needs, "deflection:in-contact" the force-curve
 sensitivity a scan's heights need). For each:
 * missing: refused (there is nothing to compute with);
-* made with other components than the rig config names: refused on hardware unless the
-  user overrides it (`--accept-calibration`), and the override is recorded in the run
-  file; on a simulated rig a warning;
+* the run takes, per slot, the newest record made with the installed components (the rig
+  config's [components]; on a simulated rig whose world holds the soft lever, that lever:
+  `installed_components`), so a soft-lever record never stands in for the stiff lever's
+  or the other way round;
+* only where no record was made with them, the newest of the slot, and then: refused on
+  hardware unless the user overrides it (`--accept-calibration`), and the override is
+  recorded in the run file; on a simulated rig a warning;
 * older than `[rig] calibration_max_age`: a warning, recorded in the run file.
 """
 
@@ -53,6 +57,34 @@ def is_simulated(backend: str) -> bool:
     return not is_hardware(backend)
 
 
+DEFAULT_SIM_LEVER = "stiff"
+"""The lever the simulated world holds unless a run names another (rig/assembly.py); the
+simulated rig's config names it in [components] cantilever."""
+
+
+def sim_cantilever_name(lever: str) -> str:
+    """The component name of a Table 1 lever in the simulated world: "sim-CONTR-soft"."""
+    from sim_backends.cantilever.parameters import TABLE_1
+
+    return f"sim-{TABLE_1[lever].type_name}-{lever}"
+
+
+def installed_components(
+    config: RigConfig, backend: str, world_overrides: dict | None = None
+) -> dict[str, str]:
+    """The components a run or procedure works with, by role.
+
+    The rig config's [components]; on a simulated rig whose world holds another lever
+    than its default (`world_overrides` {"cantilever": "soft"}), that lever's name in place
+    of the config's cantilever. On hardware the config alone says what is installed.
+    """
+    components = dict(config["components"])
+    lever = (world_overrides or {}).get("cantilever", DEFAULT_SIM_LEVER)
+    if is_simulated(backend) and lever != DEFAULT_SIM_LEVER:
+        components["cantilever"] = sim_cantilever_name(lever)
+    return components
+
+
 def run_store(config: RigConfig, given: Path | None, backend: str) -> CalibrationStore:
     """The store a run or procedure reads (and a procedure writes): see `store_for`."""
     try:
@@ -70,7 +102,10 @@ def select_records(
     accept_calibration: bool = False,
     now: datetime | None = None,
     optional: tuple[str, ...] = (),
+    world_overrides: dict | None = None,
 ) -> CalibrationUse:
+    """The records a run uses (see the module's rules); `world_overrides`: the run's
+    simulated world (which lever it holds), for `installed_components`."""
     store = run_store(config, calibration_dir, backend)
     now = now or datetime.now(UTC)
     if store.seed is None and not store.directory.is_dir():
@@ -79,7 +114,8 @@ def select_records(
             "its procedures; start with `rig calibrate pressure-zero`"
         )
     try:
-        current = store.current(now=now)
+        installed_now = installed_components(config, backend, world_overrides)
+        current = store.current(now=now, components=installed_now)
     except CalibrationError as exc:
         raise UsageError(str(exc)) from None
     use = CalibrationUse({}, str(store.reading_directory))
@@ -94,13 +130,18 @@ def select_records(
                 f"no {what} calibration record in {store.reading_directory}: {slot_procedure(slot)}"
             )
         for role in KINDS[kind].components:
-            installed = config["components"][role]
+            installed = installed_now[role]
             made_with = record.components.get(role, "")
             if made_with == installed:
                 continue
+            named_by = (
+                "the rig config names"
+                if installed == config["components"][role]
+                else "the simulated world holds"
+            )
             problem = (
                 f"{kind} record {record.id} was made with {role} {made_with!r}, "
-                f"but the rig config names {installed!r}"
+                f"but {named_by} {installed!r}"
             )
             if hardware and not accept_calibration:
                 raise UsageError(

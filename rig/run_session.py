@@ -273,6 +273,7 @@ def run_procedure(
         backend=backend,
         calibration_dir=calibration_dir,
         accept_calibration=accept_calibration,
+        world_overrides=spec.world_overrides,
     )
     for message in use.warnings + [f"override: {o}" for o in use.overrides]:
         (warn or _warn)(f"calibration: {message}")

@@ -218,7 +218,12 @@ def prepare_scan(
     needs_air = compare_air_pa > 0 or values["pressure"] > 0
     needed = ("pressure-sensor", IN_CONTACT, "stage") + (("aero",) if needs_air else ())
     use = select_records(
-        config, needed, backend=backend, calibration_dir=calibration_dir, accept_calibration=True
+        config,
+        needed,
+        backend=backend,
+        calibration_dir=calibration_dir,
+        accept_calibration=True,
+        world_overrides={"cantilever": cantilever},  # the soft lever's aero record for it
     )
     factor = use.records["aero"].values["effective_pressure_factor"] if needs_air else None
     speed_limit = _madlib_speed_limit if backend_of(backend).madlib_stage else None

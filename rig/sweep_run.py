@@ -32,11 +32,13 @@ def run_sweep(
     progress: Callable[..., None] | None = None,
     warn: Callable[[str], None] | None = None,
     protocol: str = pressure_sweep.NAME,
+    world_overrides: dict | None = None,
 ) -> RunOutcome[list[dict]]:
     """Validate everything, then run the sweep; the outcome's result is the step table.
 
     `progress(index, count, setpoint_kpa, measured_kpa, displacement_um, time_s)` is
-    called after each step (a subscriber to step-finished events)."""
+    called after each step (a subscriber to step-finished events). `world_overrides`: on
+    a simulated rig, which lever the world holds (e.g. {"cantilever": "soft"})."""
     subscribers = list(subscribers)
     if progress is not None:
         subscribers.append(_step_progress(progress))
@@ -50,6 +52,10 @@ def run_sweep(
     definition = pressure_sweep.PROTOCOL
     prepared = definition.prepare(config, values, options)
     prepared.spec = _renamed(prepared.spec, protocol)
+    if world_overrides:
+        import dataclasses
+
+        prepared.spec = dataclasses.replace(prepared.spec, world_overrides=dict(world_overrides))
     return execute(
         PreparedRun(definition, values, config, options, prepared), subscribers=subscribers
     )

@@ -7,9 +7,9 @@ what makes the uncertainty honest rather than fitted to one run.
 import numpy as np
 import pytest
 
-from calibration.records import shipped_dir, store_for
+from calibration.records import CalibrationStore, shipped_dir, store_for
 from rig.calibrations.aero import aero_values, run_aero
-from rig.calibrations.fits import fit_lift_off, mean_of_blocks
+from rig.calibrations.fits import fit_lift_off, mean_of_blocks, on_a_stop
 from rig.calibrations.pressure_zero import run_pressure_zero
 from rig.commands.calibrate import AERO_PARAMETERS
 from rig.config import load_config
@@ -118,3 +118,90 @@ def test_lift_off_fit_refuses_data_without_a_knee():
     p = np.linspace(0, 10, 11)
     with pytest.raises(ValueError, match="no lift-off"):
         fit_lift_off(p, 0.3 * p)
+
+
+SOFT_RANGE = ("--stop", "0.08kPa", "--step", "0.005kPa")
+
+
+def soft_world_factor() -> float:
+    """The simulated world's own factor for the soft lever: duct area / its plan area."""
+    row = TABLE_1["soft"]
+    return QuasiStaticLeverParameters().duct_effective_area_m2 / (row.length_m * row.width_m)
+
+
+def copy_of_shipped(tmp_path):
+    folder = tmp_path / "cal"
+    folder.mkdir()
+    for path in shipped_dir().glob("*.toml"):
+        (folder / path.name).write_text(path.read_text())
+    return folder
+
+
+def calibrate_aero(tmp_path, folder, *args: str):
+    import json
+
+    done = run_rig(
+        "calibrate", "aero", *args, "--dwell", "0.5s",
+        "--out", str(tmp_path / "runs"), "--calibration-dir", str(folder), "--json",
+    )  # fmt: skip
+    return done, (json.loads(done.stdout) if done.returncode == 0 else None)
+
+
+@pytest.mark.parametrize("backend", ["sim", "nidaqmx-sim"])
+def test_aero_on_the_soft_lever_recovers_the_worlds_factor(tmp_path, backend):
+    import h5py
+
+    folder = copy_of_shipped(tmp_path)
+    done, new = calibrate_aero(
+        tmp_path, folder, "--cantilever", "soft", *SOFT_RANGE, "--backend", backend
+    )
+    assert done.returncode == 0, done.stderr
+    values, record = new["values"], new["record"]
+    truth = soft_world_factor()  # 0.593
+    assert values["effective_pressure_factor"] == pytest.approx(truth, rel=0.02)
+    assert (
+        abs(values["effective_pressure_factor"] - truth)
+        <= values["effective_pressure_factor_uncertainty"]
+    )
+    assert values["spring_constant_n_per_m"] == 0.2
+    assert "lift_off_pressure_kpa" not in values  # the soft lever has none below the glass
+    assert values["lift_off_not_reached_below_kpa"] == pytest.approx(0.08, abs=0.002)
+    assert record["components"]["cantilever"] == "sim-CONTR-soft"  # the lever the world held
+    with h5py.File(record["source_run"], "r") as f:  # the run file it came from
+        assert f.attrs["status"] == "complete"
+        assert f.attrs["run_uid"] == record["source_run_uid"]
+    stored = CalibrationStore(folder).by_id()[record["id"]]
+    assert stored.values["effective_pressure_factor"] == values["effective_pressure_factor"]
+
+
+def test_a_soft_sweep_past_its_stop_leaves_the_stopped_steps_out(tmp_path):
+    values = parse_all(AERO_PARAMETERS, {"stop": "0.2kPa", "step": "0.01kPa", "dwell": "0.5s"})
+    outcome = run_aero(load_config(), values, tmp_path, cantilever="soft", seed=3)
+    assert outcome.status == "complete", outcome.error
+    record, fit = aero_values(outcome.result, store_for(None).current(), "soft")
+    # 67 µm/kPa: past the pickup's 6 µm from 0.09 kPa, on the glass from 0.12 kPa
+    assert record["steps_on_stop"] >= 11 and record["stop_from_kpa"] <= 0.1
+    assert fit.pressure_kpa.max() < 0.095
+    assert record["effective_pressure_factor"] == pytest.approx(soft_world_factor(), rel=0.02)
+
+
+def test_the_default_aero_sweep_on_the_soft_lever_is_one_clear_error(tmp_path):
+    folder = copy_of_shipped(tmp_path)
+    before = sorted(p.name for p in folder.glob("*.toml"))
+    done, _ = calibrate_aero(tmp_path, folder, "--cantilever", "soft")
+    assert done.returncode != 0
+    failed = [line for line in done.stderr.splitlines() if "run failed" in line]
+    assert len(failed) == 1, done.stderr
+    assert "no aero calibration stored" in failed[0] and "on a stop" in failed[0]
+    assert "--cantilever soft --stop 0.08kPa --step 0.005kPa" in failed[0]
+    assert sorted(p.name for p in folder.glob("*.toml")) == before  # no record written
+
+
+def test_steps_on_a_stop_are_a_plateau_at_the_top_not_a_knee():
+    p = np.linspace(0, 0.2, 21)
+    d = np.minimum(66.7 * p, 6.0)
+    assert on_a_stop(p, d, 0.005).tolist() == (p >= 0.09 - 1e-12).tolist()
+    assert not on_a_stop(p, 66.7 * p, 0.005).any()  # a straight rise: its top is no stop
+    x = (p * 100 - 12.5) / 0.3  # the stiff lever's knee, on a 0..20 kPa scale
+    knee = 0.2 * p * 100 - 0.3 * 0.3 * (np.maximum(x, 0) + np.log1p(np.exp(-np.abs(x))))
+    assert not on_a_stop(p, knee, 0.005).any()

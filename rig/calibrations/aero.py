@@ -1,8 +1,11 @@
 """`rig calibrate aero`: the air-stream map of the installed lever and holder (Fig. 7).
 
-A pressure sweep past the lift-off, then a smooth-hinge fit of displacement against line
-pressure: the slope of the linear range, the lift-off pressure (where the rise and fall
-lines meet), and the effective-pressure factor, i.e. the force on the lever per kPa of
+A pressure sweep, on the simulated rig with the named lever in the world, then a fit of
+displacement against line pressure: past the lift-off a smooth hinge (the slope of the
+linear range and the lift-off pressure, where the rise and fall lines meet), on a sweep
+that stays below it a straight line (the soft lever reaches the glass long before any
+lift-off); steps where the lever rests on a stop are left out. Then the effective-pressure
+factor, i.e. the force on the lever per kPa of
 line pressure divided by 1 kPa acting on the lever's plan area (Table 1 spring constant
 and size). The paper calls for this after every change of the sensor's components.
 
@@ -13,11 +16,12 @@ uncertainty and the deflection calibration's uncertainty.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from rig.calibrations.fits import combine, fit_lift_off
+from rig.calibrations.fits import LiftOffFit, combine, fit_lift_off, fit_line, on_a_stop
 from rig.calibrations.pressure_zero import COVERAGE_FACTOR
 from rig.config import RigConfig
 from rig.errors import RunFailed
@@ -36,40 +40,116 @@ def lever_from_table1(cantilever: str) -> tuple[float, float]:
     return row.spring_constant_n_per_m, row.length_m * row.width_m
 
 
-def aero_values(steps: list[dict], records: dict, cantilever: str) -> dict:
-    pressure = np.array([s["mean_pressure_kpa"] for s in steps])
-    displacement = np.array([s["mean_displacement_um"] for s in steps])
-    try:
-        fit = fit_lift_off(pressure, displacement)
-    except ValueError as exc:
-        raise RunFailed(f"no aero calibration stored: {exc}") from exc
+SWEEP_RANGES = {"stiff": "--stop 20kPa --step 1kPa", "soft": "--stop 0.08kPa --step 0.005kPa"}
+"""A sweep that stays on each Table 1 lever's linear rise (or passes its knee): the stiff
+lever lifts off at 12 kPa; the soft one (0.2 N/m) rises 67 µm/kPa and leaves the pickup's
+±6 µm at 0.09 kPa, before the glass 8 µm under it (0.12 kPa), with no lift-off at all."""
+MIN_RISE_STEPS = 5
+"""Steps off the stop needed for a rise slope with an uncertainty."""
+
+
+@dataclass(frozen=True)
+class AeroFit:
+    """The steps the fit used, its residuals, and the steps left out on a stop."""
+
+    pressure_kpa: np.ndarray
+    displacement_um: np.ndarray
+    residuals: np.ndarray
+    stopped_pressure_kpa: np.ndarray
+    lift_off: LiftOffFit | None
+    """None: the sweep stayed on the linear rise (no knee in it)."""
+
+
+def aero_values(steps: list[dict], records: dict, cantilever: str) -> tuple[dict, AeroFit]:
+    """The record's values from the sweep's steps.
+
+    Steps on a stop (the lever resting on the glass, or past the pickup's range) are left
+    out: they carry no slope. With the knee in the sweep, the smooth-hinge fit gives the
+    rise, fall and lift-off; without (a soft lever's sweep, or a stiff one stopped below
+    12 kPa), a straight line gives the rise and the record says the lift-off was not
+    reached below the highest pressure used. Too few steps off a stop: RunFailed, naming
+    the range to sweep instead.
+    """
+    pressure = np.array([s["mean_pressure_kpa"] for s in steps], dtype=float)
+    displacement = np.array([s["mean_displacement_um"] for s in steps], dtype=float)
+    noise = np.array([s.get("std_displacement_um", np.nan) for s in steps], dtype=float)
+    finite_noise = noise[np.isfinite(noise)]
+    tolerance = max(
+        3.0 * float(np.median(finite_noise)) if finite_noise.size else 0.0,
+        1e-3 * float(np.nanmax(np.abs(displacement))) if displacement.size else 0.0,
+    )
+    stopped = on_a_stop(pressure, displacement, tolerance)
+    keep = ~stopped & np.isfinite(pressure) & np.isfinite(displacement)
+    p, d = pressure[keep], displacement[keep]
+    extra: dict[str, float] = {}
+    if stopped.any():
+        extra = {
+            "steps_on_stop": int(stopped.sum()),
+            "stop_from_kpa": float(pressure[stopped].min()),
+            "stop_displacement_um": float(displacement[stopped].mean()),
+        }
+    if p.size < MIN_RISE_STEPS:
+        where = (
+            f"from {extra['stop_from_kpa']:.3g} kPa on the lever rests on a stop at "
+            f"{extra['stop_displacement_um']:.3g} µm (the glass, or past the pickup's range), "
+            f"leaving {p.size} steps of its rise"
+            if stopped.any()
+            else f"only {p.size} usable steps"
+        )
+        raise RunFailed(
+            f"no aero calibration stored: {where} (at least {MIN_RISE_STEPS} needed); sweep "
+            f"the {cantilever} lever over its linear rise: rig calibrate aero --cantilever "
+            f"{cantilever} {SWEEP_RANGES.get(cantilever, '--stop <below the stop> --step <finer>')}"
+        )
     span_u = records["pressure-sensor"].values.get("span_uncertainty_fraction", 0.025)
     deflection = records["deflection"].values
     deflection_u = deflection["uncertainty_nm_per_v"] / deflection["sensitivity_nm_per_v"]
-    rise_u = abs(fit.rise_slope) * combine(
-        fit.rise_slope_u / abs(fit.rise_slope), span_u, deflection_u
-    )
-    lift_u = combine(fit.lift_off_u, span_u * fit.lift_off)
+    peak = int(np.argmax(d))
+    lift: LiftOffFit | None = None
+    if p.size - peak - 1 >= 3:  # the displacement rises and then falls: a knee
+        try:
+            lift = fit_lift_off(p, d)
+        except ValueError as exc:
+            raise RunFailed(f"no aero calibration stored: {exc}") from exc
+        slope, slope_u, residuals = lift.rise_slope, lift.rise_slope_u, lift.residuals
+        residual_rms = lift.residual_rms
+    else:
+        line = fit_line(p, d)
+        slope, slope_u, residuals, residual_rms = (
+            line.slope,
+            line.slope_u,
+            line.residuals,
+            line.residual_rms,
+        )
+    rise_u = abs(slope) * combine(slope_u / abs(slope), span_u, deflection_u)
     spring_n_per_m, area_m2 = lever_from_table1(cantilever)
     # force per Pa of line pressure / (1 Pa x plan area); µm/kPa = 1e-9 m/Pa
-    factor = spring_n_per_m * fit.rise_slope * 1e-9 / area_m2
-    return {
-        "rise_slope_um_per_kpa": fit.rise_slope,
+    factor = spring_n_per_m * slope * 1e-9 / area_m2
+    values: dict[str, float] = {
+        "rise_slope_um_per_kpa": slope,
         "rise_slope_uncertainty_um_per_kpa": COVERAGE_FACTOR * rise_u,
-        "fall_slope_um_per_kpa": fit.fall_slope,
-        "fall_slope_uncertainty_um_per_kpa": COVERAGE_FACTOR * fit.fall_slope_u,
-        "lift_off_pressure_kpa": fit.lift_off,
-        "lift_off_uncertainty_kpa": COVERAGE_FACTOR * lift_u,
-        "knee_width_kpa": fit.knee_width,
+    }
+    if lift is not None:
+        lift_u = combine(lift.lift_off_u, span_u * lift.lift_off)
+        values |= {
+            "fall_slope_um_per_kpa": lift.fall_slope,
+            "fall_slope_uncertainty_um_per_kpa": COVERAGE_FACTOR * lift.fall_slope_u,
+            "lift_off_pressure_kpa": lift.lift_off,
+            "lift_off_uncertainty_kpa": COVERAGE_FACTOR * lift_u,
+            "knee_width_kpa": lift.knee_width,
+        }
+    else:
+        # no knee in the sweep: the lift-off, if the lever has one, lies above this
+        values["lift_off_not_reached_below_kpa"] = float(p.max())
+    values |= {
         "effective_pressure_factor": factor,
-        "effective_pressure_factor_uncertainty": factor
-        * COVERAGE_FACTOR
-        * rise_u
-        / abs(fit.rise_slope),
+        "effective_pressure_factor_uncertainty": factor * COVERAGE_FACTOR * rise_u / abs(slope),
         "spring_constant_n_per_m": spring_n_per_m,
         "lever_area_m2": area_m2,
-        "fit_residual_rms_um": fit.residual_rms,
-    }, fit
+        "fit_residual_rms_um": residual_rms,
+        **extra,
+    }
+    return values, AeroFit(p, d, np.asarray(residuals), pressure[stopped], lift)
 
 
 def run_aero(
@@ -96,4 +176,5 @@ def run_aero(
         progress=progress,
         warn=warn,
         protocol=NAME,
+        world_overrides={"cantilever": cantilever},
     )

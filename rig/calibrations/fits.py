@@ -96,6 +96,32 @@ def fit_lift_off(pressure: np.ndarray, displacement: np.ndarray) -> LiftOffFit:
     )
 
 
+def on_a_stop(pressure: np.ndarray, displacement: np.ndarray, tolerance: float) -> np.ndarray:
+    """Which steps sit on a stop: the lever no longer follows the pressure.
+
+    The steps at the top of the pressure range (two or more in a row) whose displacement
+    lies within `tolerance` of the largest: the tip rests on the glass under it, or the
+    pickup is past its linear range. A lift-off knee is not a stop (beyond it the
+    displacement falls), and neither is a single highest step (it may be the rise's last).
+    Returns a mask over the given steps, in their order.
+    """
+    p = np.asarray(pressure, dtype=float)
+    d = np.asarray(displacement, dtype=float)
+    stopped = np.zeros(p.size, dtype=bool)
+    finite = np.isfinite(p) & np.isfinite(d)
+    if finite.sum() < 2:
+        return stopped
+    top = float(d[finite].max())
+    run = []
+    for i in sorted(np.flatnonzero(finite), key=lambda i: -p[i]):  # from the top down
+        if top - d[i] > tolerance:
+            break
+        run.append(i)
+    if len(run) >= 2:
+        stopped[run] = True
+    return stopped
+
+
 @dataclass(frozen=True)
 class LineFit:
     slope: float

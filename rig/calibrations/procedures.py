@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from calibration.records import CalibrationError, CalibrationRecord
-from rig.calibration_check import calibration_directory, run_store
+from rig.calibration_check import calibration_directory, installed_components, run_store
 from rig.config import RigConfig
 from rig.errors import RunFailed, UsageError
 from rig.parameters import QuantityParameter
@@ -78,7 +78,10 @@ def _records_used(run_path: Path) -> list[str]:
     return sorted(entry["record"]["id"] for entry in embedded.values())
 
 
-def store_new_record(where, config, kind, values, outcome, *, method, tables=None, sensitivity=""):
+def store_new_record(
+    where, config, kind, values, outcome, *, method, tables=None, sensitivity="", lever=None
+):
+    """`lever`: the simulated world's lever the run held (the record is labelled with it)."""
     directory = calibration_directory(config, where.calibration_dir)
     store = writable_store(where, config)
     try:
@@ -86,7 +89,9 @@ def store_new_record(where, config, kind, values, outcome, *, method, tables=Non
             kind,
             values,
             rig=config["rig"]["name"],
-            components=config["components"],
+            components=installed_components(
+                config, _backend(where, config), {"cantilever": lever} if lever else None
+            ),
             method=method,
             sensitivity=sensitivity,
             built_on=_records_used(outcome.path),
@@ -106,7 +111,7 @@ def store_new_record(where, config, kind, values, outcome, *, method, tables=Non
     return record
 
 
-def current_records(where, config, kinds: tuple[str, ...]) -> dict:
+def current_records(where, config, kinds: tuple[str, ...], *, lever=None) -> dict:
     """The records a new one builds on (their values are carried over or combined)."""
     from rig.calibration_check import select_records
 
@@ -116,6 +121,7 @@ def current_records(where, config, kinds: tuple[str, ...]) -> dict:
         backend=_backend(where, config),
         calibration_dir=where.calibration_dir,
         accept_calibration=True,
+        world_overrides={"cantilever": lever} if lever else None,
     ).records
 
 
@@ -151,35 +157,46 @@ def aero(where, config: RigConfig, values: dict, *, progress=None) -> Result:
     from rig.calibrations.aero import aero_values, run_aero
 
     writable_store(where, config)
+    lever = values.get("cantilever", "stiff")
     outcome = run_aero(
         config,
         {k: values[k] for k in ("start", "stop", "step", "dwell")},
         where.out,
-        cantilever=values.get("cantilever", "stiff"),
+        cantilever=lever,
         **run_options(where),
         progress=progress,
     )
     if outcome.status != "complete":
         return outcome, None
-    records = current_records(where, config, ("pressure-sensor", "deflection"))
-    record_values, fit = aero_values(outcome.result, records, values.get("cantilever", "stiff"))
-    steps = outcome.result
+    records = current_records(where, config, ("pressure-sensor", "deflection"), lever=lever)
+    record_values, fit = aero_values(outcome.result, records, lever)
+    fit_table = {
+        "pressure_kpa": [float(x) for x in fit.pressure_kpa],
+        "displacement_um": [float(x) for x in fit.displacement_um],
+        "residual_um": [float(r) for r in fit.residuals],
+    }
+    if fit.stopped_pressure_kpa.size:
+        fit_table["on_stop_pressure_kpa"] = [float(x) for x in fit.stopped_pressure_kpa]
     record = store_new_record(
         where,
         config,
         "aero",
         record_values,
         outcome,
-        method=f"pressure sweep {values['start']:g}..{values['stop']:g} kPa by "
-        f"{values['step']:g} kPa, dwell {values['dwell']:g} s; smooth-hinge fit of "
-        "displacement vs line pressure",
-        tables={
-            "fit": {
-                "pressure_kpa": [s["mean_pressure_kpa"] for s in steps],
-                "displacement_um": [s["mean_displacement_um"] for s in steps],
-                "residual_um": [float(r) for r in fit.residuals],
-            }
-        },
+        method=f"{lever} lever: pressure sweep {values['start']:g}..{values['stop']:g} kPa by "
+        f"{values['step']:g} kPa, dwell {values['dwell']:g} s; "
+        + (
+            "smooth-hinge fit of displacement vs line pressure"
+            if fit.lift_off is not None
+            else "straight-line fit of displacement vs line pressure (no lift-off in range)"
+        )
+        + (
+            f"; {fit.stopped_pressure_kpa.size} steps on a stop left out"
+            if fit.stopped_pressure_kpa.size
+            else ""
+        ),
+        tables={"fit": fit_table},
+        lever=lever,
     )
     return outcome, record
 

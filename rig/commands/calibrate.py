@@ -45,7 +45,9 @@ def register(subparsers) -> None:
         "--cantilever",
         choices=("stiff", "soft"),
         default="stiff",
-        help="Table 1 lever, for the effective-pressure factor [stiff]",
+        help="Table 1 lever: its spring constant and plan area give the effective-pressure "
+        "factor; on the simulated rig the world holds it and the record is labelled with it "
+        "(the soft lever needs a low range: --stop 0.08kPa --step 0.005kPa) [stiff]",
     )
     add_common_run_options(aero)
     aero.add_argument("--json", action="store_true", help="print the new record as JSON")
@@ -133,7 +135,8 @@ def run_show(args) -> int:
     config = load_config(args.config)
     store = run_store(config, args.calibration_dir, config["rig"]["backend"])
     try:
-        records = store.records() if args.history else list(store.current().values())
+        # per slot the newest record of each lever (or other components) it was made with
+        records = store.records() if args.history else store.current_per_components()
     except CalibrationError as exc:
         raise UsageError(str(exc)) from None
     now = datetime.now(UTC)
@@ -161,7 +164,7 @@ def run_show(args) -> int:
     if args.history:
         print("\nchain of the current records (each built on the records below it):")
         by_id = {r.id: r for r in records}
-        for record in store.current().values():
+        for record in store.current(components=config["components"]).values():
             for line in _chain(record, by_id):
                 print(line)
     return 0
