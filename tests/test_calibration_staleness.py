@@ -94,3 +94,82 @@ def test_the_run_file_records_the_override_and_embeds_the_records(tmp_path):
         assert "NCHV serial 999" in f.attrs["calibration_overrides"]
         assert "deflection-sim-0001" in f.attrs["calibration_json"]
         assert "sensitivity_nm_per_v" in f.attrs["calibration_json"]
+
+
+STIFF_AERO, SOFT_AERO = "aero-sim-0001", "aero-20261216T051507230497Z"  # both shipped
+AERO = ("pressure-sensor", "aero")
+
+
+def aero_record(folder, lever, *, backend="sim", now=None):
+    use = select_records(
+        sim_config(),
+        AERO,
+        backend=backend,
+        calibration_dir=folder,
+        world_overrides={"cantilever": lever},
+        now=now,
+    )
+    assert not any("aero" in w for w in use.warnings + use.overrides)
+    return use.records["aero"]
+
+
+def test_each_lever_takes_the_newest_aero_record_made_with_it(tmp_path):
+    folder = copy_of_shipped(tmp_path)
+    assert aero_record(folder, "stiff").id == STIFF_AERO
+    assert aero_record(folder, "soft").id == SOFT_AERO  # newer, but not the stiff lever's
+    store = CalibrationStore(folder)
+    later = datetime.now(UTC)
+    values = {"rise_slope_um_per_kpa": 0.33, "rise_slope_uncertainty_um_per_kpa": 0.002}
+    stiff = store.write(
+        "aero", {**values, "effective_pressure_factor": 3.40}, rig="sim",
+        components=sim_config()["components"], method="newer stiff", now=later,
+    )  # fmt: skip
+    assert stiff.record["supersedes"] == STIFF_AERO  # the stiff lever's, not the soft one
+    assert aero_record(folder, "stiff", now=later).id == stiff.id
+    assert aero_record(folder, "soft", now=later).id == SOFT_AERO
+    soft_components = {**sim_config()["components"], "cantilever": "sim-CONTR-soft"}
+    soft = store.write(
+        "aero", {**values, "effective_pressure_factor": 0.60}, rig="sim",
+        components=soft_components, method="newer soft", now=later + timedelta(seconds=1),
+    )  # fmt: skip
+    assert soft.record["supersedes"] == SOFT_AERO
+    assert aero_record(folder, "soft", now=later + timedelta(seconds=2)).id == soft.id
+    assert aero_record(folder, "stiff", now=later + timedelta(seconds=2)).id == stiff.id
+
+
+def test_on_hardware_the_config_says_which_lever_is_installed(tmp_path):
+    # a world override means nothing on a real rig: the config names sim-NCHV-stiff
+    assert aero_record(copy_of_shipped(tmp_path), "soft", backend="nidaqmx").id == STIFF_AERO
+
+
+def test_a_lever_without_its_own_record_falls_back_with_the_mismatch_rules(tmp_path):
+    folder = copy_of_shipped(tmp_path)
+    (folder / f"{SOFT_AERO}.toml").unlink()
+    use = select_records(
+        sim_config(), AERO, backend="sim", calibration_dir=folder,
+        world_overrides={"cantilever": "soft"},
+    )  # fmt: skip
+    assert use.records["aero"].id == STIFF_AERO
+    assert any("simulated world holds 'sim-CONTR-soft'" in w for w in use.warnings)
+
+
+@pytest.mark.parametrize(("lever", "record_id"), [("stiff", STIFF_AERO), ("soft", SOFT_AERO)])
+def test_a_scan_uses_the_aero_record_of_its_lever(tmp_path, lever, record_id):
+    import json
+
+    from rig.protocols import grating_scan
+    from rig.scan_run import run_scan
+
+    folder = copy_of_shipped(tmp_path)
+    values = parse_all(grating_scan.PARAMETERS, {"pressure": "60Pa"})
+    outcome = run_scan(
+        sim_config(), values, tmp_path / "scan.h5", cantilever=lever, calibration_dir=folder
+    )
+    assert outcome.status == "complete", outcome.error
+    factor = CalibrationStore(folder).by_id()[record_id].values["effective_pressure_factor"]
+    with h5py.File(outcome.path, "r") as f:
+        embedded = json.loads(f.attrs["calibration_json"])
+        assert embedded["aero"]["record"]["id"] == record_id
+        # 60 Pa at the lever: the line pressure its own factor asks for (soft 0.593)
+        line_kpa = f["entry/scan/pass0"].attrs["line_pressure_kpa"]
+        assert line_kpa == pytest.approx(60.0 / factor / 1e3, rel=1e-9)
