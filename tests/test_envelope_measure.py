@@ -73,6 +73,38 @@ def test_measured_critical_speed_agrees_with_the_model_within_one_rung(tmp_path,
     assert stored[0]["measured_critical_speed_m_per_s"] == row["measured_critical_speed_m_per_s"]
 
 
+def test_with_air_the_soft_lever_is_judged_against_the_surface_it_presses(tmp_path, capsys):
+    """At 60 Pa the soft lever sits ~24 nm deeper in the trenches (the paper's negative
+    offset); measured against the pass without air, its ringing on the trench floor is no
+    bounce. Modelled v_c at 60 Pa: 1.65 mm/s, between the rungs 1.34 and 2.59 mm/s."""
+    out = tmp_path / "soft.h5"
+    code = main(
+        [
+            "envelope", "--measure", "--cantilever", "soft", "--pressures", "0, 60 Pa",
+            "--speeds", "0.6947mm/s..2.59mm/s", "--map-speeds", "3",
+            "--workers", "1", "--seed", "1", "--out", str(out), "--json",
+        ]
+    )  # fmt: skip
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    without, with_air = json.loads(captured.out)["measured"]
+    # no air: v_c 0.18 mm/s, below the ladder's first rung, which is refused
+    assert without["measured_critical_speed_m_per_s"] is None
+    assert not without["agree_within_one_step"]
+    assert [r["within_tolerance"] for r in with_air["rungs"]] == [True, True, False]
+    assert with_air["measured_critical_speed_m_per_s"] == pytest.approx(1.341e-3, rel=1e-3)
+    assert 1.341e-3 < with_air["modelled_critical_speed_m_per_s"] < 2.59e-3
+    assert with_air["agree_within_one_step"]
+    for rung in with_air["rungs"]:
+        # the air's indentation, measured between the two passes: the model's static
+        # 23.8 nm, plus the engage's preload (the trench floor ends up to 4 nm high)
+        assert 22.0 < rung["air_indentation_nm"] < 30.0
+        with h5py.File(rung["run_file"], "r") as f:
+            parameters = json.loads(f.attrs["protocol_parameters_json"])
+            assert f.attrs["status"] == "complete"
+        assert parameters["compare_air_Pa"] == 60.0
+
+
 def test_a_rung_with_a_bounce_above_the_tolerance_is_refused_even_without_visible_flight():
     """judge_lines on a synthetic line: a tip that follows the grating with 1 nm noise is
     kept; the same line with a 15 nm bump after a fall is refused."""

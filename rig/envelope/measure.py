@@ -11,6 +11,14 @@ start-up transient, as in the model run):
 * measured rms height error = rms of the height minus the fitted surface (the trace the
   tip draws quasi-statically: the data's own step height and offset).
 
+The fitted surface lies where the tip presses it. With air the tip sits deeper in the
+surface (the paper's negative offset: 24 nm for the soft lever at 60 Pa, against 0.1 nm
+without air), so a tip ringing on a trench floor rises above the fitted surface while
+still pressing on the real one. Each rung with air is therefore scanned as the scan's
+`--compare-air` does, each line without air and then with it at the same Z; the trenches'
+level difference between the two passes is the air's indentation, and the bounce is the
+gap above the fitted surface minus it.
+
 Each rung scans SAMPLE_PHASES lines, each started a fraction of a sample's travel further
 on, so the lines sample the tip's response to the edges at that many phases of the clock;
 the rung's bounce is the largest over its lines, its rms over all of them.
@@ -51,9 +59,20 @@ samples per cycle; over 8 phases the largest gap comes within ~20 % of the peak.
 
 
 def judge_line(
-    time_s: np.ndarray, stage_x_m: np.ndarray, height_m: np.ndarray, tolerance_m: float
+    time_s: np.ndarray,
+    stage_x_m: np.ndarray,
+    height_m: np.ndarray,
+    tolerance_m: float,
+    *,
+    indentation_m: float = 0.0,
 ) -> dict:
-    """The model's two figures measured on one recorded line (SI in, nm in the dict)."""
+    """The model's two figures measured on one recorded line (SI in, nm in the dict).
+
+    The detector's surface is fitted to the trace, so it lies where the tip presses it, not
+    where it is. `indentation_m`: how far the trace lies below the surface's own level
+    (the air's extra indentation, measured against a pass without air); the gap above the
+    surface is the gap above the fitted one minus that.
+    """
     from rig.analysis.contact import detect_contact_loss
 
     report = detect_contact_loss(time_s, stage_x_m, height_m)
@@ -61,9 +80,10 @@ def judge_line(
     judged = (np.abs(x - x[0]) >= report.reference.pitch) & np.isfinite(report.gap_m)
     if np.count_nonzero(judged) < 16:
         raise ValueError("the line is shorter than two grating periods: nothing to judge")
-    bounce = float(np.max(report.gap_m[judged]))
+    bounce = float(np.max(report.gap_m[judged])) - indentation_m
     error = np.asarray(height_m, dtype=float)[judged] - report.reference.height_at(x[judged])
     rms = float(np.sqrt(np.mean(error**2)))
+    middle = 0.5 * (x.min() + x.max())
     return {
         "bounce_nm": bounce * 1e9,
         "rms_height_error_nm": rms * 1e9,
@@ -72,13 +92,28 @@ def judge_line(
         "detected_out_of_contact_us": report.time_out_of_contact_s * 1e6,
         "noise_rms_nm": report.noise_rms_m * 1e9,
         "threshold_nm": report.threshold_m * 1e9,
+        "trench_level_nm": float(report.reference.offset_m + report.reference.tilt * middle) * 1e9,
     }
 
 
-def judge_lines(lines, tolerance_m: float) -> dict:
+def air_indentation_m(without_air, with_air) -> float:
+    """How much deeper the tip sits in the trenches with air than without, the same lines
+    at the same Z (mean over the pairs; m). The paper's negative offset with air."""
+    levels = []
+    for bare, pressed in zip(without_air, with_air, strict=True):
+        a = judge_line(bare.time_s, bare.x_um * 1e-6, bare.height_m, math.inf)
+        b = judge_line(pressed.time_s, pressed.x_um * 1e-6, pressed.height_m, math.inf)
+        levels.append(a["trench_level_nm"] - b["trench_level_nm"])
+    return float(np.mean(levels)) * 1e-9
+
+
+def judge_lines(lines, tolerance_m: float, *, indentation_m: float = 0.0) -> dict:
     """The figures over several lines of one rung: the largest bounce, the rms over all."""
     judged = [
-        judge_line(line.time_s, line.x_um * 1e-6, line.height_m, tolerance_m) for line in lines
+        judge_line(
+            line.time_s, line.x_um * 1e-6, line.height_m, tolerance_m, indentation_m=indentation_m
+        )
+        for line in lines
     ]
     bounce = max(j["bounce_nm"] for j in judged)
     rms = math.sqrt(sum(j["rms_height_error_nm"] ** 2 for j in judged) / len(judged))
@@ -87,6 +122,7 @@ def judge_lines(lines, tolerance_m: float) -> dict:
         "bounce_nm": bounce,
         "rms_height_error_nm": rms,
         "within_tolerance": bool(bounce <= tolerance_m * 1e9 and rms <= tolerance_m * 1e9),
+        "air_indentation_nm": indentation_m * 1e9,
         "contact_lost": any(j["contact_lost"] for j in judged),
         "detected_out_of_contact_us": sum(j["detected_out_of_contact_us"] for j in judged),
         "noise_rms_nm": max(j["noise_rms_nm"] for j in judged),
@@ -94,11 +130,17 @@ def judge_lines(lines, tolerance_m: float) -> dict:
     }
 
 
-def _judge_outcome(outcome, tolerance_m: float) -> dict:
+def _judge_outcome(outcome, tolerance_m: float, with_air: bool) -> dict:
     if outcome.status != "complete" or outcome.result is None or not outcome.result.lines:
         return {"within_tolerance": False, "error": outcome.error or outcome.status}
+    traces = [line for line in outcome.result.lines if not line.retrace]
+    bare = [line for line in traces if line.pass_index == 0]
     try:
-        return judge_lines(outcome.result.lines, tolerance_m)
+        if not with_air:
+            return judge_lines(bare, tolerance_m)
+        pressed = [line for line in traces if line.pass_index == 1]
+        indentation = air_indentation_m(bare, pressed)
+        return judge_lines(pressed, tolerance_m, indentation_m=indentation)
     except ValueError as exc:
         return {"within_tolerance": False, "error": str(exc)}
 
@@ -123,16 +165,13 @@ def measure_ladder(
     for pressure in pressures_pa:
         rungs = []
         for speed in speeds_m_per_s:
-            values = parse_all(
-                grating_scan.PARAMETERS,
-                {"speed": f"{speed * 1e6:.9g}um/s", "pressure": f"{pressure:g}Pa"},
-            )
+            values = parse_all(grating_scan.PARAMETERS, {"speed": f"{speed * 1e6:.9g}um/s"})
             outcome = run_scan(
                 config, values, out_dir, cantilever=cantilever, seed=seed,
                 calibration_dir=calibration_dir, lines=SAMPLE_PHASES,
-                sample_phases=SAMPLE_PHASES,
+                sample_phases=SAMPLE_PHASES, compare_air_pa=pressure,
             )  # fmt: skip
-            verdict = _judge_outcome(outcome, tolerance_m)
+            verdict = _judge_outcome(outcome, tolerance_m, with_air=pressure > 0)
             rungs.append(
                 {
                     "speed_m_per_s": float(speed),
