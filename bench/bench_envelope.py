@@ -12,8 +12,14 @@ took (this process, plus the workers for the cluster), which other users' load d
 change. CPU efficiency = serial CPU / cluster CPU is the share of the cluster's CPU spent on
 model runs rather than on scheduling and transport.
 
+This VM's speed changes from minute to minute by more than the effect measured, so the
+serial and the cluster study are run in alternating rounds (--rounds, 3) and the best of
+each is compared. The machine's own ceiling is measured beside them without dask: the same
+model runs in this process, then split over two plain processes started together (two
+busy vCPUs of this VM slow each other by 10-20 %; no scheduler can beat that).
+
 Options: --map-speeds N, --periods N (judged periods per run; longer runs amortise the
-per-task overhead of the scheduler), --workers N.
+per-task overhead of the scheduler), --workers N, --rounds N.
 """
 
 from __future__ import annotations
@@ -34,7 +40,7 @@ from rig.envelope.executors import (  # noqa: E402
     start_client,
     warm_kernel,
 )
-from rig.envelope.model_run import RunSettings  # noqa: E402
+from rig.envelope.model_run import ModelTask, RunSettings, run_model  # noqa: E402
 from rig.envelope.spec import StudySpec  # noqa: E402
 from rig.envelope.study import run_study  # noqa: E402
 
@@ -49,6 +55,37 @@ def _study(map_speeds: int, periods: int) -> StudySpec:
         map_speeds=map_speeds,
         settings=RunSettings(evaluated_periods=periods),
     )
+
+
+def _half(tasks, barrier, queue) -> None:
+    """One of two plain processes of the ceiling measurement (module level: picklable)."""
+    warm_kernel()
+    barrier.wait()
+    start = time.perf_counter()
+    for task in tasks:
+        run_model(task)
+    queue.put(time.perf_counter() - start)
+
+
+def _ceiling(tasks) -> tuple[float, float]:
+    """The machine's own limit, no dask: the same model runs in this process, then split
+    over two plain processes started together. Returns (one process s, two processes s)."""
+    import multiprocessing
+
+    start = time.perf_counter()
+    for task in tasks:
+        run_model(task)
+    one = time.perf_counter() - start
+    context = multiprocessing.get_context("spawn")
+    barrier, queue = context.Barrier(2), context.Queue()
+    halves = [tasks[0::2], tasks[1::2]]
+    workers = [context.Process(target=_half, args=(h, barrier, queue)) for h in halves]
+    for w in workers:
+        w.start()
+    two = max(queue.get() for _ in workers)
+    for w in workers:
+        w.join()
+    return one, two
 
 
 def _cpu_s(processes) -> float:
@@ -73,34 +110,60 @@ def main() -> int:
     parser.add_argument("--map-speeds", type=int, default=20)
     parser.add_argument("--periods", type=int, default=10)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--rounds", type=int, default=3, help="serial/cluster pairs, alternated")
     args = parser.parse_args()
     import psutil  # comes with distributed
+    from distributed import get_task_stream
 
     spec = _study(args.map_speeds, args.periods)
     warm_kernel()
     me = psutil.Process()
     load_start = os.getloadavg()[0]
-    with tempfile.TemporaryDirectory() as tmp:
-        folder = Path(tmp)
-        t_serial, cpu_serial, runs, serial_vc = _run(spec, folder, "serial", SerialExecutor(), [me])
-        t0 = time.perf_counter()
-        client, cluster = start_client(args.workers, None)
-        client.run(warm_kernel)
-        t_start = time.perf_counter() - t0
-        workers = me.children(recursive=True)
-        try:
-            t_cluster, cpu_cluster, runs_c, cluster_vc = _run(
-                spec, folder, "cluster", DaskExecutor(client), [me, *workers]
+    t0 = time.perf_counter()
+    client, cluster = start_client(args.workers, None)
+    client.run(warm_kernel)
+    t_start = time.perf_counter() - t0
+    workers = me.children(recursive=True)
+    rounds = []
+    try:
+        for i in range(args.rounds):
+            with tempfile.TemporaryDirectory() as tmp:
+                folder = Path(tmp)
+                serial = _run(spec, folder, "serial", SerialExecutor(), [me])
+                with get_task_stream(client) as stream:
+                    clustered = _run(spec, folder, "cluster", DaskExecutor(client), [me, *workers])
+                compute_s = sum(
+                    s["stop"] - s["start"]
+                    for task in stream.data
+                    for s in task["startstops"]
+                    if s["action"] == "compute"
+                )
+                tasks = [
+                    ModelTask(f.cantilever, f.preset, f.pressure_pa, f.speed_m_per_s, spec.settings)
+                    for _, f in store.read_runs(folder / "serial.h5")
+                ]
+            one, two = _ceiling(tasks)
+            rounds.append((serial, clustered, compute_s, one, two))
+            print(
+                f"round {i + 1}: serial {serial[0]:.2f} s, cluster {clustered[0]:.2f} s "
+                f"({100 * serial[0] / (args.workers * clustered[0]):.1f} %); plain processes "
+                f"{one:.2f} s / {two:.2f} s ({100 * one / (2 * two):.1f} %)",
+                flush=True,
             )
-        finally:
-            t0 = time.perf_counter()
-            client.close()
-            cluster.close()
-            t_stop = time.perf_counter() - t0
+    finally:
+        t0 = time.perf_counter()
+        client.close()
+        cluster.close()
+        t_stop = time.perf_counter() - t0
+    best_serial = min(rounds, key=lambda r: r[0][0])[0]
+    best_cluster, compute_s = min(((r[1], r[2]) for r in rounds), key=lambda r: r[0][0])
+    t_serial, cpu_serial, runs, serial_vc = best_serial
+    t_cluster, cpu_cluster, runs_c, cluster_vc = best_cluster
+    t_one, t_two = min(r[3] for r in rounds), min(r[4] for r in rounds)
     efficiency = t_serial / (args.workers * t_cluster)
     print(
         f"study: {len(spec.cases())} cases, {args.map_speeds} map speeds, "
-        f"{args.periods} judged periods per run; {runs} model runs"
+        f"{args.periods} judged periods per run; {runs} model runs; best of {args.rounds} rounds"
     )
     print(f"serial, one process:      {t_serial:7.2f} s  {runs / t_serial:7.1f} model runs/s")
     print(
@@ -115,8 +178,19 @@ def main() -> int:
         f"study loop, file) + {worker_cpu:.2f} s workers: CPU efficiency "
         f"{100 * serial_cpu / (client_cpu + worker_cpu):.1f} %"
     )
+    print(
+        f"model runs on the workers: {compute_s:.2f} s of task compute time (serial: "
+        f"{t_serial:.2f} s for the whole study loop)"
+    )
+    ceiling = t_one / (2 * t_two)
+    print(
+        f"the machine's ceiling, no dask: the same {runs} runs in one process "
+        f"{t_one:.2f} s, split over two plain processes {t_two:.2f} s: {100 * ceiling:.1f} %"
+    )
+    print(f"dask's share of the ceiling: {100 * efficiency / ceiling:.1f} %")
     print(f"load average (1 min) at start {load_start:.2f}, at end {os.getloadavg()[0]:.2f}")
-    print(f"same critical speeds:     {serial_vc == cluster_vc}")
+    same = all(r[0][3] == r[1][3] == serial_vc for r in rounds)
+    print(f"same critical speeds:     {same} (every round, serial and cluster)")
     return 0
 
 

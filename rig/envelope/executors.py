@@ -1,23 +1,28 @@
 """Where the model runs execute: serially in this process, or as dask.distributed tasks.
 
-Both offer `submit(task, priority)` and `next_done() -> (task, figures)`; the study loop does
-not know which it has. The dask one sends `run_model(task)` (a pure function of its
-parameters) to a LocalCluster or to an existing scheduler; higher priority runs first, which
-the study uses to let bisection steps overtake the remaining coarse-map runs.
+Both offer `submit_many(tasks, priority)` (coarse-map runs), `submit_bisection(key, search,
+case, settings, priority)` (the rest of one case's bisection) and `next_done() -> (job keys,
+figures)`; the study loop does not know which it has. The dask one sends pure functions of
+their parameters to a LocalCluster or to an existing scheduler; higher priority runs first,
+which the study uses to let bisections overtake the remaining coarse-map runs.
 
-The coarse map's runs go to dask in chunks (`run_models`, a pure function of its list of
-tasks): one model run takes about 17 ms and dask's own handling of a task (client,
-scheduler, worker) about 10 ms of CPU on this 2-core machine, which alone held the
-parallel efficiency at 38 %. A chunk of MAP_CHUNK runs pays that once. Results still
-arrive, and are stored, run by run. Bisection steps, each waiting for the last, go one by one.
+One model run takes about 17 ms and dask's own handling of a task (client, scheduler,
+worker) about 10 ms of CPU on this 2-core machine, which alone held the parallel
+efficiency at 38 % with one run per task. So the coarse map's runs go in chunks of
+MAP_CHUNK (`run_models`), and each case's bisection, whose steps wait for each other
+anyway, is one task (`run_bisection`: from the bracket the map gave to 2 %, about 6 runs).
+Results are stored run by run as each task returns.
 """
 
 from __future__ import annotations
 
+import copy
 import logging
 from collections import deque
 
-from rig.envelope.model_run import ModelTask, RunFigures, run_model
+from rig.envelope.model_run import ModelTask, RunFigures, RunSettings, run_model
+from rig.envelope.search import CriticalSpeedSearch
+from rig.envelope.spec import Case
 
 MAP_CHUNK = 10
 """Coarse-map runs per dask task: ~0.2 s of work, so dask's cost per task is ~5 %, and
@@ -29,25 +34,50 @@ def run_models(tasks: list[ModelTask]) -> list[RunFigures]:
     return [run_model(task) for task in tasks]
 
 
+def run_bisection(
+    search: CriticalSpeedSearch, case: Case, settings: RunSettings
+) -> list[RunFigures]:
+    """The rest of one case's search from the verdicts it has: every run it asks for.
+
+    A pure function of its parameters: the search is deterministic, so the client, given
+    these runs' verdicts, walks the same path and finds each run it needs among them.
+    """
+    search = copy.deepcopy(search)
+    figures = []
+    while (speed := search.next_speed()) is not None:
+        result = run_model(case.task(speed, settings))
+        search.record(speed, result.allowed)
+        figures.append(result)
+    return figures
+
+
 class SerialExecutor:
-    """Runs each task when it is asked for its result (one process, one core)."""
+    """Runs each job when it is asked for a result (one process, one core)."""
 
     def __init__(self) -> None:
-        self._queue: deque[ModelTask] = deque()
+        self._queue: deque = deque()
 
-    def submit(self, task: ModelTask, priority: int = 0) -> None:
+    def _put(self, job, priority: int) -> None:
         if priority > 0:
-            self._queue.appendleft(task)
+            self._queue.appendleft(job)
         else:
-            self._queue.append(task)
+            self._queue.append(job)
 
     def submit_many(self, tasks: list[ModelTask], priority: int = 0) -> None:
         for task in tasks:
-            self.submit(task, priority)
+            self._put(([task.key], run_model, (task,)), priority)
 
-    def next_done(self) -> tuple[ModelTask, RunFigures]:
-        task = self._queue.popleft()
-        return task, run_model(task)
+    def submit_bisection(
+        self, key: str, search: CriticalSpeedSearch, case: Case, settings: RunSettings,
+        priority: int = 0,
+    ) -> None:  # fmt: skip
+        # a snapshot, as dask's pickling makes one: the search goes on in the study loop
+        self._put(([key], run_bisection, (copy.deepcopy(search), case, settings)), priority)
+
+    def next_done(self) -> tuple[list[str], list[RunFigures]]:
+        keys, function, arguments = self._queue.popleft()
+        result = function(*arguments)
+        return keys, result if isinstance(result, list) else [result]
 
     def close(self) -> None:
         pass
@@ -70,13 +100,17 @@ class DaskExecutor:
 
         self._client = client
         self._completed = as_completed()
-        self._tasks: dict[str, list[ModelTask]] = {}
-        self._ready: deque[tuple[ModelTask, RunFigures]] = deque()
+        self._jobs: dict[str, list[str]] = {}  # dask key -> the study's job keys
 
-    def submit(self, task: ModelTask, priority: int = 0) -> None:
-        key = f"envelope-run-{task.key}"
-        future = self._client.submit(run_models, [task], key=key, priority=priority, pure=False)
-        self._tasks[future.key] = [task]
+    def submit_bisection(
+        self, key: str, search: CriticalSpeedSearch, case: Case, settings: RunSettings,
+        priority: int = 0,
+    ) -> None:  # fmt: skip
+        future = self._client.submit(
+            run_bisection, search, case, settings, key=f"envelope-{key}", priority=priority,
+            pure=False,
+        )  # fmt: skip
+        self._jobs[future.key] = [key]
         self._completed.add(future)
 
     def submit_many(self, tasks: list[ModelTask], priority: int = 0) -> None:
@@ -87,17 +121,15 @@ class DaskExecutor:
         keys = [f"envelope-runs-{c[0].key}-{len(c)}" for c in chunks]
         futures = self._client.map(run_models, chunks, key=keys, priority=priority, pure=False)
         for chunk, future in zip(chunks, futures, strict=True):
-            self._tasks[future.key] = chunk
+            self._jobs[future.key] = [task.key for task in chunk]
         self._completed.update(futures)
 
-    def next_done(self) -> tuple[ModelTask, RunFigures]:
-        if not self._ready:
-            future = next(self._completed)
-            tasks = self._tasks.pop(future.key)
-            figures = future.result()  # a task that raised re-raises here, with its message
-            future.release()
-            self._ready.extend(zip(tasks, figures, strict=True))
-        return self._ready.popleft()
+    def next_done(self) -> tuple[list[str], list[RunFigures]]:
+        future = next(self._completed)
+        keys = self._jobs.pop(future.key)
+        figures = future.result()  # a task that raised re-raises here, with its message
+        future.release()
+        return keys, figures
 
     def close(self) -> None:
         pass

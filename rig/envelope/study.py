@@ -1,10 +1,12 @@
 """The study loop: coarse-map runs and every case's bisection, fed to an executor.
 
 All coarse-map runs are submitted at once (they are also the bracketing ladder of every
-search). Each case's search then advances as its verdicts arrive: its next speed is submitted
-with a higher priority, so the sequential bisections of all cases overlap with each other and
-with the rest of the map, and the workers stay busy. Runs already in the file (`--resume`)
-are not submitted again: their stored figures answer the searches.
+search). Each case's search then advances as its verdicts arrive: once it has bracketed the
+critical speed, the rest of its bisection is submitted as one task with a higher priority,
+so the bisections of all cases overlap with each other and with the rest of the map, and
+the workers stay busy. Runs already in the file (`--resume`) are not submitted again: their
+stored figures answer the searches (a bisection interrupted part-way restarts from the
+last stored step).
 
 Every finished run is appended to the study file when it arrives (at most `FLUSH_INTERVAL_S`
 later, in one write with the others that arrived meanwhile).
@@ -18,7 +20,7 @@ from pathlib import Path
 
 from rig.envelope import store
 from rig.envelope.analysis import LeverEnvelope, envelopes, search_for
-from rig.envelope.model_run import ModelTask, RunFigures
+from rig.envelope.model_run import RunFigures
 from rig.envelope.spec import Case, StudySpec, is_ladder_speed
 
 FLUSH_INTERVAL_S = 1.0  # a write costs ~30 ms of the client: at most one a second
@@ -44,20 +46,22 @@ def run_study(
     stored_new = 0
     last_flush = time.perf_counter()
 
-    def submit(case: Case, task: ModelTask, priority: int) -> None:
-        in_flight[task.key] = case
-        executor.submit(task, priority)
-
     def advance(case: Case) -> None:
-        """Feed the case's search every verdict it has; submit the run it needs next."""
+        """Feed the case's search every verdict it has; submit its bisection once bracketed."""
         search = searches[case]
         while (speed := search.next_speed()) is not None:
             task = case.task(speed, spec.settings)
             if task.key in done:
                 search.record(speed, done[task.key].allowed)
                 continue
-            if task.key not in in_flight:
-                submit(case, task, BISECTION_PRIORITY)
+            if task.key in in_flight:
+                return  # a coarse-map run still on its way
+            key = f"bisection-{case.lever}-{case.pressure_pa:.6g}Pa"
+            if key not in in_flight:
+                in_flight[key] = case
+                executor.submit_bisection(
+                    key, search, case, spec.settings, BISECTION_PRIORITY
+                )  # fmt: skip
             return
 
     map_tasks = []
@@ -79,13 +83,15 @@ def run_study(
 
     report()
     while in_flight:
-        task, figures = executor.next_done()
-        case = in_flight.pop(task.key)
-        done[task.key] = figures
-        role = "map" if is_ladder_speed(ladder, task.speed_m_per_s) else "bisection"
-        pending.append((role, figures))
-        stored_new += 1
-        advance(case)
+        keys, results = executor.next_done()
+        cases = {in_flight.pop(key) for key in keys}
+        for figures in results:
+            done[figures.key] = figures
+            role = "map" if is_ladder_speed(ladder, figures.speed_m_per_s) else "bisection"
+            pending.append((role, figures))
+            stored_new += 1
+        for case in cases:
+            advance(case)
         now = time.perf_counter()
         if now - last_flush >= FLUSH_INTERVAL_S or not in_flight or stop_after == stored_new:
             store.append_runs(path, pending)
