@@ -68,15 +68,16 @@ def _half(tasks, barrier, queue) -> None:
 
 
 def _ceiling(tasks) -> tuple[float, float]:
-    """The machine's own limit, no dask: the same model runs in this process, then split
-    over two plain processes started together. Returns (one process s, two processes s)."""
+    """The machine's own limit, no dask: the same model runs in one plain process, then
+    split over two started together. Returns (one process s, two processes s)."""
     import multiprocessing
 
-    start = time.perf_counter()
-    for task in tasks:
-        run_model(task)
-    one = time.perf_counter() - start
     context = multiprocessing.get_context("spawn")
+    barrier, queue = context.Barrier(1), context.Queue()
+    alone = context.Process(target=_half, args=(tasks, barrier, queue))
+    alone.start()
+    one = queue.get()
+    alone.join()
     barrier, queue = context.Barrier(2), context.Queue()
     halves = [tasks[0::2], tasks[1::2]]
     workers = [context.Process(target=_half, args=(h, barrier, queue)) for h in halves]
@@ -86,6 +87,29 @@ def _ceiling(tasks) -> tuple[float, float]:
     for w in workers:
         w.join()
     return one, two
+
+
+def _serial_child(map_speeds: int, periods: int, path: str, queue) -> None:
+    """The serial study in a fresh process (spawned): nothing of dask in it."""
+    import psutil
+
+    warm_kernel()
+    spec = _study(map_speeds, periods)
+    queue.put(_run(spec, Path(path).parent, Path(path).stem, SerialExecutor(), [psutil.Process()]))
+
+
+def _serial_study(map_speeds: int, periods: int, folder: Path):
+    import multiprocessing
+
+    context = multiprocessing.get_context("spawn")
+    queue = context.Queue()
+    child = context.Process(
+        target=_serial_child, args=(map_speeds, periods, str(folder / "serial.h5"), queue)
+    )
+    child.start()
+    result = queue.get()
+    child.join()
+    return result
 
 
 def _cpu_s(processes) -> float:
@@ -119,42 +143,44 @@ def main() -> int:
     warm_kernel()
     me = psutil.Process()
     load_start = os.getloadavg()[0]
-    t0 = time.perf_counter()
-    client, cluster = start_client(args.workers, None)
-    client.run(warm_kernel)
-    t_start = time.perf_counter() - t0
-    workers = me.children(recursive=True)
     rounds = []
-    try:
-        for i in range(args.rounds):
-            with tempfile.TemporaryDirectory() as tmp:
-                folder = Path(tmp)
-                serial = _run(spec, folder, "serial", SerialExecutor(), [me])
+    for i in range(args.rounds):
+        with tempfile.TemporaryDirectory() as tmp:
+            folder = Path(tmp)
+            # in a fresh process: a cluster's scheduler and event-loop threads, once
+            # started here, would share this process (and its GIL) with the serial runs
+            serial = _serial_study(args.map_speeds, args.periods, folder)
+            t0 = time.perf_counter()
+            client, cluster = start_client(args.workers, None)
+            client.run(warm_kernel)
+            t_start = time.perf_counter() - t0
+            workers = me.children(recursive=True)
+            try:
                 with get_task_stream(client) as stream:
                     clustered = _run(spec, folder, "cluster", DaskExecutor(client), [me, *workers])
-                compute_s = sum(
-                    s["stop"] - s["start"]
-                    for task in stream.data
-                    for s in task["startstops"]
-                    if s["action"] == "compute"
-                )
-                tasks = [
-                    ModelTask(f.cantilever, f.preset, f.pressure_pa, f.speed_m_per_s, spec.settings)
-                    for _, f in store.read_runs(folder / "serial.h5")
-                ]
-            one, two = _ceiling(tasks)
-            rounds.append((serial, clustered, compute_s, one, two))
-            print(
-                f"round {i + 1}: serial {serial[0]:.2f} s, cluster {clustered[0]:.2f} s "
-                f"({100 * serial[0] / (args.workers * clustered[0]):.1f} %); plain processes "
-                f"{one:.2f} s / {two:.2f} s ({100 * one / (2 * two):.1f} %)",
-                flush=True,
+            finally:
+                t0 = time.perf_counter()
+                client.close()
+                cluster.close()
+                t_stop = time.perf_counter() - t0
+            compute_s = sum(
+                s["stop"] - s["start"]
+                for task in stream.data
+                for s in task["startstops"]
+                if s["action"] == "compute"
             )
-    finally:
-        t0 = time.perf_counter()
-        client.close()
-        cluster.close()
-        t_stop = time.perf_counter() - t0
+            tasks = [
+                ModelTask(f.cantilever, f.preset, f.pressure_pa, f.speed_m_per_s, spec.settings)
+                for _, f in store.read_runs(folder / "serial.h5")
+            ]
+        one, two = _ceiling(tasks)
+        rounds.append((serial, clustered, compute_s, one, two))
+        print(
+            f"round {i + 1}: serial {serial[0]:.2f} s, cluster {clustered[0]:.2f} s "
+            f"({100 * serial[0] / (args.workers * clustered[0]):.1f} %); plain processes "
+            f"{one:.2f} s / {two:.2f} s ({100 * one / (2 * two):.1f} %)",
+            flush=True,
+        )
     best_serial = min(rounds, key=lambda r: r[0][0])[0]
     best_cluster, compute_s = min(((r[1], r[2]) for r in rounds), key=lambda r: r[0][0])
     t_serial, cpu_serial, runs, serial_vc = best_serial
