@@ -93,11 +93,12 @@ def run_study(
         for case in cases:
             advance(case)
         now = time.perf_counter()
-        if now - last_flush >= FLUSH_INTERVAL_S or not in_flight or stop_after == stored_new:
+        stopping = stop_after is not None and stored_new >= stop_after
+        if now - last_flush >= FLUSH_INTERVAL_S or not in_flight or stopping:
             store.append_runs(path, pending)
             pending.clear()
             last_flush = now
         report()
-        if stop_after is not None and stored_new >= stop_after:
+        if stopping:
             return None
     return envelopes(spec, done)
