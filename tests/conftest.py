@@ -36,6 +36,16 @@ def run_rig(*args: str, timeout: float = 120, **kwargs) -> subprocess.CompletedP
     )
 
 
+def copy_of_shipped_records(folder: Path) -> Path:
+    """A writable copy of the shipped simulated-rig calibration records in `folder`."""
+    from calibration.records import shipped_dir
+
+    folder.mkdir(parents=True, exist_ok=True)
+    for path in shipped_dir().glob("*.toml"):
+        (folder / path.name).write_text(path.read_text())
+    return folder
+
+
 @pytest.fixture
 def config_text() -> str:
     return shipped_config_text()

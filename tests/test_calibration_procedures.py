@@ -7,7 +7,7 @@ what makes the uncertainty honest rather than fitted to one run.
 import numpy as np
 import pytest
 
-from calibration.records import CalibrationStore, shipped_dir, store_for
+from calibration.records import CalibrationStore, store_for
 from rig.calibrations.aero import aero_values, run_aero
 from rig.calibrations.fits import fit_lift_off, mean_of_blocks, on_a_stop
 from rig.calibrations.pressure_zero import run_pressure_zero
@@ -17,7 +17,7 @@ from rig.parameters import parse_all
 from sim_backends.cantilever.parameters import TABLE_1
 from sim_backends.lever_quasistatic import QuasiStaticLeverParameters
 from sim_backends.pressure_sensor import PressureSensorParameters
-from tests.conftest import run_rig, sim_config
+from tests.conftest import copy_of_shipped_records, run_rig, sim_config
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -65,10 +65,7 @@ def test_aero_recovers_slope_and_lift_off(tmp_path, seed):
 
 
 def test_calibrate_commands_store_records_that_the_next_run_uses(tmp_path):
-    folder = tmp_path / "cal"
-    for path in shipped_dir().glob("*.toml"):
-        folder.mkdir(exist_ok=True)
-        (folder / path.name).write_text(path.read_text())
+    folder = copy_of_shipped_records(tmp_path / "cal")
     done = run_rig(
         "calibrate",
         "pressure-zero",
@@ -130,11 +127,7 @@ def soft_world_factor() -> float:
 
 
 def copy_of_shipped(tmp_path):
-    folder = tmp_path / "cal"
-    folder.mkdir()
-    for path in shipped_dir().glob("*.toml"):
-        (folder / path.name).write_text(path.read_text())
-    return folder
+    return copy_of_shipped_records(tmp_path / "cal")
 
 
 def calibrate_aero(tmp_path, folder, *args: str):

@@ -5,24 +5,20 @@ from datetime import UTC, datetime, timedelta
 import h5py
 import pytest
 
-from calibration.records import CalibrationStore, shipped_dir
+from calibration.records import CalibrationStore
 from rig.calibration_check import select_records
 from rig.errors import UsageError
 from rig.parameters import parse_all
 from rig.protocols import pressure_sweep
 from rig.sweep_run import run_sweep
-from tests.conftest import sim_config
+from tests.conftest import copy_of_shipped_records, sim_config
 
 NEEDED = ("pressure-sensor", "deflection")
 OTHER_LEVER = {'cantilever = "sim-NCHV-stiff"': 'cantilever = "NCHV serial 999"'}
 
 
 def copy_of_shipped(tmp_path):
-    folder = tmp_path / "cal"
-    folder.mkdir()
-    for path in shipped_dir().glob("*.toml"):
-        (folder / path.name).write_text(path.read_text())
-    return folder
+    return copy_of_shipped_records(tmp_path / "cal")
 
 
 def test_matching_records_are_used_without_warnings():

@@ -9,17 +9,13 @@ from __future__ import annotations
 
 import pytest
 
-from calibration.records import CalibrationError, CalibrationStore, read_record, shipped_dir
-from tests.conftest import run_rig
+from calibration.records import CalibrationError, CalibrationStore, read_record
+from tests.conftest import copy_of_shipped_records, run_rig
 
 
 @pytest.fixture
 def store(tmp_path):
-    folder = tmp_path / "records"
-    folder.mkdir()
-    for path in shipped_dir().glob("*.toml"):
-        (folder / path.name).write_text(path.read_text())
-    return folder
+    return copy_of_shipped_records(tmp_path / "records")
 
 
 def _edit(folder, name, old, new):
