@@ -66,8 +66,6 @@ class CounterMixin:
         return task.timing is not None and task.timing.sample_mode == AcquisitionType.CONTINUOUS
 
     def _update_trains(self) -> None:
-        if not self._trains_matter():
-            return
         now = self.device_time_s()
         generating: dict[str, PulseSpec] = {}
         for task in self.tasks.values():
@@ -76,8 +74,13 @@ class CounterMixin:
                     continue
                 for channel in task.channels:
                     generating[channel.counter] = self.pulse_spec(task, channel)
+        matter = self._trains_matter()
         for counter in self.device.co_physical_channels:
-            self.trains.set(counter, generating.get(counter), now)
+            if matter or counter not in generating:
+                # with nothing reading the record, trains that stopped are still closed
+                # now: left open, a counter input started later would count a train that
+                # had ended before it (an edge now and then, in realtime pace)
+                self.trains.set(counter, generating.get(counter), now)
 
     def _forced_by_watchdog(self, task: SimTask) -> bool:
         return any(
