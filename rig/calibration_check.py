@@ -57,9 +57,6 @@ def is_simulated(backend: str) -> bool:
     return not is_hardware(backend)
 
 
-DEFAULT_SIM_LEVER = "stiff"
-"""The lever the simulated world holds unless a run names another (rig/assembly.py); the
-simulated rig's config names it in [components] cantilever."""
 
 
 def sim_cantilever_name(lever: str) -> str:
@@ -78,9 +75,12 @@ def installed_components(
     than its default (`world_overrides` {"cantilever": "soft"}), that lever's name in place
     of the config's cantilever. On hardware the config alone says what is installed.
     """
+    from sim_backends.tip import TipParameters  # the lever the world holds by default
+
     components = dict(config["components"])
-    lever = (world_overrides or {}).get("cantilever", DEFAULT_SIM_LEVER)
-    if is_simulated(backend) and lever != DEFAULT_SIM_LEVER:
+    default_lever = TipParameters().cantilever
+    lever = (world_overrides or {}).get("cantilever", default_lever)
+    if is_simulated(backend) and lever != default_lever:
         components["cantilever"] = sim_cantilever_name(lever)
     return components
 

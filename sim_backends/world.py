@@ -82,7 +82,6 @@ class SimWorld:
         self.sample_index = 0
         self.commanded_duty_fraction = 0.0
         self._scratch: dict[int, np.ndarray] = {}
-        self._under_tip: tuple = ()
         self._previous_under_tip: tuple[float, float, float] | None = None
 
     @property
@@ -151,8 +150,7 @@ class SimWorld:
         self.stage.advance(t0, stage_um)
         for client in self.stage_clients:
             client.after_block(t0, stage_um)
-        surface = self._surface_under_tip(stage_um, surface_m)
-        corners = None if surface is None else self._corners_between_samples(surface)
+        surface, corners = self._surface_under_tip(stage_um, surface_m)
         self.tip.downward_displacement_m(line_pa, surface, displacement_m, corners)
         self.pickup.output_v(displacement_m, noise[1], pickup_v)
         for row, terminal in enumerate(signals):
@@ -184,26 +182,32 @@ class SimWorld:
             )
         self.sample_index += n
 
-    def _surface_under_tip(self, stage_um: np.ndarray, out_m: np.ndarray) -> np.ndarray | None:
-        """Sample height under the tip in the model's frame (0: the free tip's rest).
+    def _surface_under_tip(
+        self, stage_um: np.ndarray, out_m: np.ndarray
+    ) -> tuple[np.ndarray | None, tuple[np.ndarray, np.ndarray] | None]:
+        """Sample height under the tip in the model's frame (0: the free tip's rest), and
+        the profile's corners between the samples (`_corners_between_samples`).
 
-        None when the sample is out of any reach, so the sweep skips the surface entirely.
+        (None, None) when the sample is out of any reach, so the sweep skips the surface.
         """
         z_m = self.stage.true_m("z", stage_um[2])
         top_m = float(z_m.max()) - self.params.surface_below_tip_at_z0_m
         if top_m + 1e-6 < -self.params.tip.engage_reach_m:  # grating steps are < 1 µm
             self._previous_under_tip = None
-            return None
+            return None, None
         x_m = self.stage.true_m("x", stage_um[0])
         y_m = self.stage.true_m("y", stage_um[1])
         np.subtract(z_m, self.params.surface_below_tip_at_z0_m, out=out_m)
-        self._under_tip = (x_m, y_m, out_m.copy())  # for the corners between samples
+        corners = self._corners_between_samples(x_m, y_m, out_m)  # before the profile is in
         out_m += self.sample.height_m(x_m, y_m)
-        return out_m
+        return out_m, corners
 
-    def _corners_between_samples(self, surface_m: np.ndarray) -> tuple | None:
+    def _corners_between_samples(
+        self, x_m: np.ndarray, y_m: np.ndarray, base_m: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray] | None:
         """(time after the block's previous sample, height) of every profile corner the tip
-        passes between two samples, or None.
+        passes between two samples, or None. `base_m`: the surface height without the
+        sample's own profile (the stage's Z), per sample.
 
         The tip's model takes the surface as linear between its knots. With samples alone,
         an edge shorter than a sample's travel (the grating's 20 nm fall is 2 µs at 10 mm/s,
@@ -211,7 +215,6 @@ class SimWorld:
         moves linearly between samples; at each corner crossed the surface's exact height
         becomes a knot.
         """
-        x_m, y_m, base_m = self._under_tip
         previous = self._previous_under_tip
         self._previous_under_tip = (float(x_m[-1]), float(y_m[-1]), float(base_m[-1]))
         if previous is None:
@@ -222,11 +225,10 @@ class SimWorld:
             return None
         lo, hi = np.minimum(xs[:-1], xs[1:]), np.maximum(xs[:-1], xs[1:])
         first = np.searchsorted(corners, lo, side="right")
-        counts = np.searchsorted(corners, hi, side="left") - first
+        counts = np.maximum(np.searchsorted(corners, hi, side="left") - first, 0)
         total = int(counts.sum())
-        if total <= 0:
+        if total == 0:
             return None
-        counts = np.maximum(counts, 0)
         interval = np.repeat(np.arange(counts.size), counts)
         within = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
         at = corners[first[interval] + within]

@@ -65,3 +65,26 @@ def test_the_simulated_tip_sees_a_fall_shorter_than_a_sample_as_the_model_does()
     # with the samples as the only knots the tip meets another surface: 2 nm off at these
     # sample instants (at 10.4 mm/s the bounce seen over 8 phases was 8-10 nm instead of 3-19)
     assert np.max(np.abs(samples_only - exact_eta2)) > 1e-9
+
+
+def test_the_world_finds_each_corner_between_two_samples_at_its_time_and_height():
+    """The stage moving at 10 mm/s along X with Z rising: every profile corner between two
+    samples becomes a knot at the time the tip passes it, at the surface's exact height."""
+    from sim_backends.world import SimWorld
+
+    world = SimWorld(seed=0)
+    n = 400  # two blocks of samples, 50 nm of travel each
+    t = np.arange(2 * n) / RATE
+    x = 10e-6 + SPEED * t
+    y = np.full(t.size, 3e-6)
+    z = -1e-9 + 2e-6 * t  # the stage's Z part of the surface, moving too
+    assert world._corners_between_samples(x[:n], y[:n], z[:n]) is None  # nothing before it
+    times, heights = world._corners_between_samples(x[n:], y[n:], z[n:])
+    expected = GratingSample().corners_m(x[n - 1], x[-1])
+    assert expected.size > 4  # the block spans more than a period
+    passed = x[n - 1] + SPEED * times  # where the tip was at each knot's time
+    assert passed == pytest.approx(expected, abs=1e-15)
+    assert heights == pytest.approx(
+        -1e-9 + 2e-6 * (t[n - 1] + times) + GratingSample().height_m(expected, 3e-6), abs=1e-15
+    )
+    assert np.all((times > 0) & (times <= n / RATE))

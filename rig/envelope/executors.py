@@ -65,7 +65,7 @@ class SerialExecutor:
 
     def submit_many(self, tasks: list[ModelTask], priority: int = 0) -> None:
         for task in tasks:
-            self._put(([task.key], run_model, (task,)), priority)
+            self._put(([task.key], run_models, ([task],)), priority)
 
     def submit_bisection(
         self, key: str, search: CriticalSpeedSearch, case: Case, settings: RunSettings,
@@ -76,8 +76,7 @@ class SerialExecutor:
 
     def next_done(self) -> tuple[list[str], list[RunFigures]]:
         keys, function, arguments = self._queue.popleft()
-        result = function(*arguments)
-        return keys, result if isinstance(result, list) else [result]
+        return keys, function(*arguments)
 
     def close(self) -> None:
         pass

@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -58,21 +59,21 @@ sampling): the stiff lever's bounce rings at ~650 kHz, which 200 kS/s sees at a 
 samples per cycle; over 8 phases the largest gap comes within ~20 % of the peak."""
 
 
-def judge_line(
-    time_s: np.ndarray,
-    stage_x_m: np.ndarray,
-    height_m: np.ndarray,
-    tolerance_m: float,
-    *,
-    indentation_m: float = 0.0,
-) -> dict:
-    """The model's two figures measured on one recorded line (SI in, nm in the dict).
+@dataclass(frozen=True)
+class LineFigures:
+    """What one recorded line gives the judgement (SI)."""
 
-    The detector's surface is fitted to the trace, so it lies where the tip presses it, not
-    where it is. `indentation_m`: how far the trace lies below the surface's own level
-    (the air's extra indentation, measured against a pass without air); the gap above the
-    surface is the gap above the fitted one minus that.
-    """
+    largest_gap_m: float  # above the surface fitted to the trace, after the first period
+    rms_height_error_m: float  # the trace against that surface, after the first period
+    trench_level_m: float  # the fitted surface's trench floor at the line's middle
+    contact_lost: bool  # the detector's own verdict: any flight it can see
+    out_of_contact_s: float
+    noise_rms_m: float
+    threshold_m: float
+
+
+def line_figures(time_s: np.ndarray, stage_x_m: np.ndarray, height_m: np.ndarray) -> LineFigures:
+    """The model's two figures measured on one recorded line, and the surface's level."""
     from rig.analysis.contact import detect_contact_loss
 
     report = detect_contact_loss(time_s, stage_x_m, height_m)
@@ -80,67 +81,71 @@ def judge_line(
     judged = (np.abs(x - x[0]) >= report.reference.pitch) & np.isfinite(report.gap_m)
     if np.count_nonzero(judged) < 16:
         raise ValueError("the line is shorter than two grating periods: nothing to judge")
-    bounce = float(np.max(report.gap_m[judged])) - indentation_m
     error = np.asarray(height_m, dtype=float)[judged] - report.reference.height_at(x[judged])
-    rms = float(np.sqrt(np.mean(error**2)))
     middle = 0.5 * (x.min() + x.max())
+    return LineFigures(
+        largest_gap_m=float(np.max(report.gap_m[judged])),
+        rms_height_error_m=float(np.sqrt(np.mean(error**2))),
+        trench_level_m=float(report.reference.offset_m + report.reference.tilt * middle),
+        contact_lost=bool(report.contact_lost),
+        out_of_contact_s=report.time_out_of_contact_s,
+        noise_rms_m=report.noise_rms_m,
+        threshold_m=report.threshold_m,
+    )
+
+
+def _figures_of(lines) -> list[LineFigures]:
+    return [line_figures(line.time_s, line.x_um * 1e-6, line.height_m) for line in lines]
+
+
+def air_indentation_m(without_air: list[LineFigures], with_air: list[LineFigures]) -> float:
+    """How much deeper the tip sits in the trenches with air than without, the same lines
+    at the same Z (mean over the pairs; m). The paper's negative offset with air."""
+    pairs = zip(without_air, with_air, strict=True)
+    return float(np.mean([bare.trench_level_m - pressed.trench_level_m for bare, pressed in pairs]))
+
+
+def judge_figures(
+    figures: list[LineFigures], tolerance_m: float, *, indentation_m: float = 0.0
+) -> dict:
+    """The verdict of one rung over its lines: the largest bounce, the rms over all.
+
+    The detector's surface is fitted to the trace, so it lies where the tip presses it, not
+    where it is. `indentation_m`: how far the trace lies below the surface's own level (the
+    air's extra indentation, measured against a pass without air); the bounce above the
+    surface is the gap above the fitted one minus that.
+    """
+    bounce = max(f.largest_gap_m for f in figures) - indentation_m
+    rms = math.sqrt(sum(f.rms_height_error_m**2 for f in figures) / len(figures))
     return {
+        "lines": len(figures),
         "bounce_nm": bounce * 1e9,
         "rms_height_error_nm": rms * 1e9,
         "within_tolerance": bool(bounce <= tolerance_m and rms <= tolerance_m),
-        "contact_lost": bool(report.contact_lost),
-        "detected_out_of_contact_us": report.time_out_of_contact_s * 1e6,
-        "noise_rms_nm": report.noise_rms_m * 1e9,
-        "threshold_nm": report.threshold_m * 1e9,
-        "trench_level_nm": float(report.reference.offset_m + report.reference.tilt * middle) * 1e9,
+        "air_indentation_nm": indentation_m * 1e9,
+        "contact_lost": any(f.contact_lost for f in figures),
+        "detected_out_of_contact_us": sum(f.out_of_contact_s for f in figures) * 1e6,
+        "noise_rms_nm": max(f.noise_rms_m for f in figures) * 1e9,
+        "threshold_nm": max(f.threshold_m for f in figures) * 1e9,
     }
-
-
-def air_indentation_m(without_air, with_air) -> float:
-    """How much deeper the tip sits in the trenches with air than without, the same lines
-    at the same Z (mean over the pairs; m). The paper's negative offset with air."""
-    levels = []
-    for bare, pressed in zip(without_air, with_air, strict=True):
-        a = judge_line(bare.time_s, bare.x_um * 1e-6, bare.height_m, math.inf)
-        b = judge_line(pressed.time_s, pressed.x_um * 1e-6, pressed.height_m, math.inf)
-        levels.append(a["trench_level_nm"] - b["trench_level_nm"])
-    return float(np.mean(levels)) * 1e-9
 
 
 def judge_lines(lines, tolerance_m: float, *, indentation_m: float = 0.0) -> dict:
-    """The figures over several lines of one rung: the largest bounce, the rms over all."""
-    judged = [
-        judge_line(
-            line.time_s, line.x_um * 1e-6, line.height_m, tolerance_m, indentation_m=indentation_m
-        )
-        for line in lines
-    ]
-    bounce = max(j["bounce_nm"] for j in judged)
-    rms = math.sqrt(sum(j["rms_height_error_nm"] ** 2 for j in judged) / len(judged))
-    return {
-        "lines": len(judged),
-        "bounce_nm": bounce,
-        "rms_height_error_nm": rms,
-        "within_tolerance": bool(bounce <= tolerance_m * 1e9 and rms <= tolerance_m * 1e9),
-        "air_indentation_nm": indentation_m * 1e9,
-        "contact_lost": any(j["contact_lost"] for j in judged),
-        "detected_out_of_contact_us": sum(j["detected_out_of_contact_us"] for j in judged),
-        "noise_rms_nm": max(j["noise_rms_nm"] for j in judged),
-        "threshold_nm": max(j["threshold_nm"] for j in judged),
-    }
+    """`judge_figures` of recorded lines (each with time_s, x_um and height_m)."""
+    return judge_figures(_figures_of(lines), tolerance_m, indentation_m=indentation_m)
 
 
 def _judge_outcome(outcome, tolerance_m: float, with_air: bool) -> dict:
     if outcome.status != "complete" or outcome.result is None or not outcome.result.lines:
         return {"within_tolerance": False, "error": outcome.error or outcome.status}
     traces = [line for line in outcome.result.lines if not line.retrace]
-    bare = [line for line in traces if line.pass_index == 0]
     try:
+        bare = _figures_of([line for line in traces if line.pass_index == 0])
         if not with_air:
-            return judge_lines(bare, tolerance_m)
-        pressed = [line for line in traces if line.pass_index == 1]
+            return judge_figures(bare, tolerance_m)
+        pressed = _figures_of([line for line in traces if line.pass_index == 1])
         indentation = air_indentation_m(bare, pressed)
-        return judge_lines(pressed, tolerance_m, indentation_m=indentation)
+        return judge_figures(pressed, tolerance_m, indentation_m=indentation)
     except ValueError as exc:
         return {"within_tolerance": False, "error": str(exc)}
 

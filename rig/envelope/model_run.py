@@ -27,12 +27,12 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from sim_backends.cantilever import (
-    TOUCHDOWN,
     CantileverParameters,
     grating_profile,
     modal_basis,
     simulate_exact,
 )
+from sim_backends.cantilever.metrics import flights_in_window_s
 from sim_backends.cantilever.profile import PAPER_GRATING, grating_edge_times_s
 
 EDGE_WINDOW_CYCLES = 20.0  # of the first in-contact mode: the ringing after an edge
@@ -122,26 +122,6 @@ def quasi_static_eta2_m(
     return np.interp(heights_m, grid, eta2)
 
 
-def _flights_in_window(
-    times_s: np.ndarray, kinds: np.ndarray, contact_at_start: bool, t0: float, t1: float
-) -> np.ndarray:
-    """Durations of the free intervals inside [t0, t1] (clipped at both ends)."""
-    free_since = None if contact_at_start else t0
-    out = []
-    for t, kind in zip(times_s, kinds, strict=True):
-        if t < t0 or t > t1:
-            continue
-        if kind == TOUCHDOWN:
-            if free_since is not None:
-                out.append(t - free_since)
-            free_since = None
-        else:
-            free_since = t
-    if free_since is not None:
-        out.append(t1 - free_since)
-    return np.array(out, dtype=float)
-
-
 def _time_weights(t: np.ndarray) -> np.ndarray:
     """Trapezoidal quadrature weights of non-uniform samples."""
     w = np.zeros_like(t)
@@ -177,7 +157,7 @@ def run_model(task: ModelTask) -> RunFigures:
     rms = float(np.sqrt(np.sum(weights * error**2) / np.sum(weights)))
     bounce = float(np.max(eta2 - delta))
     start_index = int(np.argmax(window))
-    flights = _flights_in_window(
+    flights = flights_in_window_s(
         sim.events.times_s, sim.events.kinds, bool(sim.in_contact[start_index]), t0, t[-1]
     )
     span = float(t[-1] - t[0])

@@ -58,19 +58,33 @@ class Metrics:
 
 def flights_s(simulation: Simulation) -> np.ndarray:
     """Durations of every free interval (a flight still open at the end ends there)."""
-    t_end = float(simulation.t_s[-1])
-    in_contact = bool(simulation.in_contact[0])
-    start = 0.0 if not in_contact else None
+    return flights_in_window_s(
+        simulation.events.times_s,
+        simulation.events.kinds,
+        bool(simulation.in_contact[0]),
+        0.0,
+        float(simulation.t_s[-1]),
+    )
+
+
+def flights_in_window_s(
+    times_s: np.ndarray, kinds: np.ndarray, contact_at_start: bool, t0: float, t1: float
+) -> np.ndarray:
+    """Durations of the free intervals inside [t0, t1] of a run's contact events (each
+    clipped at both ends); `contact_at_start`: the contact state at t0."""
+    free_since = None if contact_at_start else t0
     out = []
-    for t, kind in zip(simulation.events.times_s, simulation.events.kinds, strict=True):
+    for t, kind in zip(times_s, kinds, strict=True):
+        if t < t0 or t > t1:
+            continue
         if kind == TOUCHDOWN:
-            if start is not None:
-                out.append(t - start)
-            start = None
+            if free_since is not None:
+                out.append(t - free_since)
+            free_since = None
         else:
-            start = t
-    if start is not None:
-        out.append(t_end - start)
+            free_since = t
+    if free_since is not None:
+        out.append(t1 - free_since)
     return np.array(out, dtype=float)
 
 
