@@ -1,7 +1,7 @@
 """Tip height from the optical-pickup voltage through the deflection calibration.
 
 The calibration record gives the sensitivity in nm/V with the convention "positive volts =
-tip towards the sample" (calibration/sim/deflection.toml); height here is upward positive
+tip towards the sample" (drivers/optical_pickup.py); height here is upward positive
 (docs/references.md §2: eta and delta positive towards the duct), so by default height falls as the
 volts rise.
 

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from drivers.interfaces import AnalogChannel
-from rig.config.backends import BACKENDS
+from rig.config.backends import BACKENDS, backend
 from rig.errors import UsageError
 from rig.units import to_unit
 
@@ -136,7 +136,7 @@ class RigConfig:
     sim_pace: float = 0.0
     """Simulated DAQ speed as a multiple of real time; 0 = as fast as the host can."""
     sim_wiring_faults: tuple[str, ...] = ()
-    """Wiring and plumbing faults built into the simulated rig (rig/selftest/causes.py)."""
+    """Wiring and plumbing faults built into the simulated rig (rig/config/causes.py)."""
 
     def __getitem__(self, section: str) -> dict[str, Any]:
         return self.values[section]
@@ -375,7 +375,7 @@ def _cross_checks(values, channels, problems) -> None:
     if compressor["stall_duty"] >= compressor["max_duty"]:
         problems.append("[compressor] stall_duty must be below max_duty")
     if compressor["pwm"] == "serial-board" and not compressor["serial_port"]:
-        if values["rig"]["backend"] != "pwm-board-sim":
+        if not backend(values["rig"]["backend"]).simulates_serial_board:
             problems.append('[compressor] serial_port is needed when pwm = "serial-board"')
     daq, control = values["daq"], values["control"]
     loop_period_s = 1.0 / control["loop_rate"]

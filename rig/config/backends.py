@@ -29,6 +29,9 @@ class Backend:
     madlib_stage: bool = False
     """The stage is driven through the Madlib driver (real, or the fake on the world's
     stage), with the Nano-Drive's waveform limits."""
+    simulates_serial_board: bool = False
+    """The backend makes its own (simulated) serial PWM board, so `[compressor] serial_port`
+    is not the user's to give."""
 
 
 _ALL = (
@@ -62,6 +65,7 @@ _ALL = (
         "in-process simulated DAQ; the serial PWM board driver on a simulated board (pty)",
         True,
         "rig.devices.pwm_board_sim:PwmBoardSimBuilder",
+        simulates_serial_board=True,
     ),
 )
 BACKENDS_BY_NAME = {b.name: b for b in _ALL}

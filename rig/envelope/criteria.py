@@ -9,7 +9,7 @@
 * `contact-time`: the fraction of the evaluated time out of contact within
   `out_of_contact_tolerance` (1 % by default).
 
-The paper's own measure, the deviation ratio (rig/envelope/deviation.py), compares two runs
+The paper's own measure, the deviation ratio (rig/envelope/analysis.py), compares two runs
 and defines no critical speed; it is not among these.
 """
 

@@ -122,7 +122,7 @@ class RigWindow(QtWidgets.QMainWindow):
         grid.addWidget(self.raw.widget, 1, 0)
         grid.addWidget(self.log, 1, 1)
         grid.addWidget(self.image.widget, 1, 1)
-        self._show_kind(scan=False)
+        self._show_kind("sweep")
 
         self.catalogue = CatalogueView(
             self.runs_dir, self._open_asked, read=lambda work: wait_drawing(self.reads.submit(work))
@@ -172,8 +172,11 @@ class RigWindow(QtWidgets.QMainWindow):
         ):
             QtGui.QShortcut(QtGui.QKeySequence(keys), self, action)
 
-    def _show_kind(self, scan: bool) -> None:
-        self.displacement.widget.setVisible(not scan)
+    def _show_kind(self, shape: str) -> None:
+        """The panels a run of this shape has (rig/engine/protocol.py, SHAPES): Fig. 7 only
+        for a table of steps or bins, the line and image only for a scan."""
+        scan = shape == "scan"
+        self.displacement.widget.setVisible(shape in ("sweep", "ramp"))
         self.log.setVisible(not scan)
         self.line.widget.setVisible(scan)
         self.image.widget.setVisible(scan)
@@ -213,7 +216,7 @@ class RigWindow(QtWidgets.QMainWindow):
         self.data.health.watchdog_timeout_s = watchdog_timeout_s(self.config_path)
         self.data.protocol = request.protocol
         self.data.shape = _declared_shape(request.protocol)
-        self._show_kind(self.data.is_scan)
+        self._show_kind(self.data.shape)
         self.engine = EngineProcess(request)
         self.panel.set_running(True)
         self.panel.message.setText(f"starting {request.protocol} …")
@@ -364,7 +367,7 @@ class RigWindow(QtWidgets.QMainWindow):
                     self.log.addItem(item.message)
                 if item.kind == "run-started":
                     self.panel.message.setText(f"writing {item.path}")
-                    self._show_kind(self.data.is_scan)  # the shape the engine announced
+                    self._show_kind(self.data.shape)  # the shape the engine announced
             elif isinstance(item, EngineHealth):
                 self.data.events_dropped = item.events_dropped
                 self.data.revision += 1
@@ -430,7 +433,7 @@ class RigWindow(QtWidgets.QMainWindow):
             self.log.addItems([clip(line) for line in lines])
         if first:
             self.panel.show_run_of(data.protocol, data.parameters, data.run_metadata)
-        self._show_kind(self.data.is_scan)
+        self._show_kind(self.data.shape)
         self.setWindowTitle(clip(f"rig — {self.data.path}", 200))
         self._redraw()
 

@@ -30,12 +30,12 @@ FIT_AFTER_STOP_S = 0.005
 """The decay is fitted from 5 ms after the stop: the tube's delay (2 ms on the simulated
 rig) and the sensor's 1 ms response are past."""
 DEVICE_FEED_INTERVAL_FRACTION = 0.25
-"""The rig feeds a device watchdog at least every quarter of its timeout (rig/assembly.py:
+"""The rig feeds a device watchdog at least every quarter of its timeout (rig/devices/builder.py:
 the USB-6361's timer every quarter timeout of loop iterations, the PWM board on every
 write), so once the writes stop it may expire from 3/4 of its timeout on."""
 OVERPRESSURE_PEAK_MAX_FACTOR = 1.5
 RAW_TRIP_EARLY_FRACTION = 0.1
-"""The raw-signal overpressure backstop (rig/safety.py) judges Vout/Vs with the datasheet's
+"""The raw-signal overpressure backstop (rig/control/safety.py) judges Vout/Vs with the datasheet's
 nominal sensitivity, not the calibration: on a sensor a few per cent more sensitive than
 nominal it trips that much below the calibrated limit, which is what it is for."""
 """The peak may pass the lowered limit by the rise during one loop block plus the tube's

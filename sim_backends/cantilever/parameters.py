@@ -11,7 +11,7 @@ properties, so they cannot disagree with the fields they come from.
 This module is the data record at the bottom of the package: it imports nothing of the
 package, and the solvers above it take a `CantileverParameters` as their argument
 (stiffness.py: the matrices, the modes and the free tip stiffness; air_force.py: F1;
-statics.py: the static equilibria). tests/test_model_imports.py checks the import graph,
+statics.py: the static equilibria). tests/model/test_imports.py checks the import graph,
 annotation-only imports included.
 """
 
@@ -207,7 +207,7 @@ def a12_free_tip_stiffness_n_per_m(parameters: CantileverParameters) -> float:
 
     The tuned preset's contact stiffness is defined on it. It is the closed form of
     1/(C^-1)_33 for A12 (stiffness.free_tip_stiffness_n_per_m solves the matrix, for either
-    form); tests/test_model_assembly.py checks that the two agree.
+    form); tests/model/test_assembly.py checks that the two agree.
     """
     l1, l2 = parameters.element_lengths_m
     return 6.0 * parameters.bending_stiffness_n_m2 / (l1**3 + l2**3)

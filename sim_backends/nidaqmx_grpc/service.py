@@ -890,7 +890,7 @@ def encode_read_analog_f64_response(data: np.ndarray, samps_per_chan_read: int) 
     The hot path of every simulated read. Building the message from a Python list costs
     ~0.14 ms per 6000 doubles; a packed repeated double is just its little-endian bytes
     behind a tag and a length, so this is ~100x cheaper. The interceptor passes bytes
-    through unserialized; tests/test_nidaq_device.py checks this equals protobuf's own.
+    through unserialized; tests/drivers/test_nidaq_device.py checks this equals protobuf's own.
     """
     payload = np.ascontiguousarray(data, dtype="<f8").tobytes()
     out = b""

@@ -1,6 +1,6 @@
 """Which terminal of the simulated USB-6361 is wired to what in the simulated world.
 
-The rig's wiring (docs/nidaqmx-sim.md), as rig/configs/sim.toml names it: the MPXV5050GP
+The rig's wiring (docs/nidaqmx-sim.md), as rig/config/shipped/sim.toml names it: the MPXV5050GP
 output on ai0, its supply on ai1, the optical pickup on ai2, the Nano-Drive's X, Y and Z
 sensor monitor outputs on ai3, ai4 and ai5, and the pump driver's gate on ctr0's output,
 which is also jumpered back to ctr1's inputs so a script can measure the PWM it sets; ao0

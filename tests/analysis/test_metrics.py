@@ -98,7 +98,7 @@ def test_pass_refusals():
 
 
 def test_height_from_deflection_sign_and_scale():
-    # positive volts = tip towards the sample (calibration/sim/deflection.toml), so +0.36 V
+    # positive volts = tip towards the sample (drivers/optical_pickup.py), so +0.36 V
     # at 666.67 nm/V is the tip 240 nm lower
     h = height_from_deflection_m(np.array([0.1, 0.46]), 666.67, zero_v=0.1)
     np.testing.assert_allclose(h, [0.0, -240.0012e-9], rtol=1e-9)

@@ -71,3 +71,19 @@ def test_the_window_offers_it_with_a_form_from_its_declarations(toy, qtbot):
     assert set(panel.form.editors) == {"pressure", "hold"}
     panel.form.editors["pressure"].setText("30 kPa")
     assert "above the maximum 10 kPa" in panel.form.errors()["pressure"]
+
+
+def test_the_window_shows_its_file_with_the_panels_of_its_shape(toy, tmp_path, qtbot):
+    """A trace-shaped run has no table of steps: the window shows its regulation and raw
+    signals, not an empty Fig. 7 panel, and not a scan's line and image."""
+    from rig.gui.window import RigWindow
+
+    outcome = rig.run("toy", pressure="1 kPa", hold="0.2 s", out=tmp_path)
+    w = RigWindow(runs_dir=tmp_path, pace="fast")
+    qtbot.addWidget(w)
+    w.show()
+    w.open_file(outcome.path)
+    qtbot.waitUntil(lambda: w.data.shape == "trace", timeout=10_000)
+    assert w.trace.widget.isVisibleTo(w) and w.raw.widget.isVisibleTo(w)
+    assert not w.displacement.widget.isVisibleTo(w)
+    assert not w.line.widget.isVisibleTo(w) and not w.image.widget.isVisibleTo(w)

@@ -1,7 +1,7 @@
 """A rig config with `backend = "nidaqmx"` pointed at a standalone `rig sim-daq`.
 
 The standalone server wires every DAQ terminal the simulated rig's world drives, as
-rig/configs/sim.toml names them: the sensor, its supply, the pickup and the Nano-Drive's
+rig/config/shipped/sim.toml names them: the sensor, its supply, the pickup and the Nano-Drive's
 X, Y and Z sensor monitor outputs (ai3..ai5), and the pump PWM on ctr0. So every DAQ
 channel the rig opens behaves as on hardware. The stage itself is Madlib's: a `nidaqmx`
 config drives the real Madlib, which this machine does not have, so what needs the stage
