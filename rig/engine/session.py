@@ -198,6 +198,10 @@ class RunSession:
                 **_planned_attrs(self.run.plan.planned),
                 "meta_json": json_attr(dict(options.meta)),
                 **_queue_attrs(options.queue),
+                # every run's resolved parameters, as its form and `rig.run` take them; a
+                # protocol may write its own record of them in their place (the scan
+                # resolves `--speed max` and the air to blow)
+                "protocol_parameters_json": json_attr(self.run.parameters_record()),
                 **spec.attrs,
             },
             raw_channels=raw_channels,

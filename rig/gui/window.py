@@ -115,7 +115,7 @@ class RigWindow(QtWidgets.QMainWindow):
         self.image = RasterImage()
         self.log = QtWidgets.QListWidget()
         self.plots = QtWidgets.QWidget()
-        grid = QtWidgets.QGridLayout(self.plots)
+        self._grid = grid = QtWidgets.QGridLayout(self.plots)
         grid.addWidget(self.trace.widget, 0, 0)
         grid.addWidget(self.displacement.widget, 0, 1)
         grid.addWidget(self.line.widget, 0, 1)
@@ -176,8 +176,11 @@ class RigWindow(QtWidgets.QMainWindow):
         """The panels a run of this shape has (rig/engine/protocol.py, SHAPES): Fig. 7 only
         for a table of steps or bins, the line and image only for a scan."""
         scan = shape == "scan"
-        self.displacement.widget.setVisible(shape in ("sweep", "ramp"))
+        table = shape in ("sweep", "ramp")
+        self.displacement.widget.setVisible(table)
         self.log.setVisible(not scan)
+        # without Fig. 7 the event log takes its place too, rather than leave it blank
+        self._grid.addWidget(self.log, 1 if table else 0, 1, 1 if table else 2, 1)
         self.line.widget.setVisible(scan)
         self.image.widget.setVisible(scan)
 

@@ -7,7 +7,7 @@ difference between them (friction in the line, a lever that does not relax) show
 
 from __future__ import annotations
 
-from rig.engine.protocol import Protocol, RunOptions, RunPlan, parameters_record
+from rig.engine.protocol import Protocol, RunOptions, RunPlan
 from rig.protocols import pressure_sweep
 
 NAME = "pressure-sweep-up-down"
@@ -26,9 +26,7 @@ def _prepare(config, values, options: RunOptions) -> RunPlan:
         config["sweep"],
         config["safety"]["max_pressure"],
     )
-    return pressure_sweep.sweep_plan(
-        parameters_record(PARAMETERS, values), sweep, values["cantilever"]
-    )
+    return pressure_sweep.sweep_plan(sweep, values["cantilever"])
 
 
 PROTOCOL = Protocol(

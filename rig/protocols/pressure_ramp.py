@@ -19,13 +19,12 @@ from rig.engine.protocol import (
     RunOptions,
     RunPlan,
     RunSpec,
-    parameters_record,
 )
 from rig.parameters import FlagParameter, ParameterError, QuantityParameter
 from rig.plots.sweep import ramp_figure
 from rig.protocols import pressure_sweep
 from rig.protocols.settling import settle
-from rig.runfile import Column, PlotSpec, json_attr
+from rig.runfile import Column, PlotSpec
 
 NAME = "pressure-ramp"
 PARAMETERS = (
@@ -211,7 +210,6 @@ def _prepare(config, values, options: RunOptions) -> RunPlan:
         tables={"bins": BIN_COLUMNS},
         plots=(DISPLACEMENT_VS_PRESSURE, PRESSURE_TRACE),
         default_plot=DISPLACEMENT_VS_PRESSURE.group,
-        attrs={"protocol_parameters_json": json_attr(parameters_record(PARAMETERS, values))},
         world={"cantilever": values["cantilever"]},
     )
     return RunPlan(

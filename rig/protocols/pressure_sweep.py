@@ -28,12 +28,11 @@ from rig.engine.protocol import (
     RunOptions,
     RunPlan,
     RunSpec,
-    parameters_record,
 )
 from rig.parameters import ChoiceParameter, ParameterError, QuantityParameter
 from rig.plots.sweep import sweep_figure
 from rig.protocols.settling import settle
-from rig.runfile import Column, PlotSpec, json_attr
+from rig.runfile import Column, PlotSpec
 
 NAME = "pressure-sweep"
 SENSOR_RATED_MAX_KPA = 50.0  # MPXV5050GP pressure range
@@ -273,29 +272,26 @@ def run(loop: PressureLoop, sweep: SweepPlan, publish: Publish):
     return results
 
 
-def sweep_spec(parameters: dict[str, Any], sweep: SweepPlan, cantilever: str) -> RunSpec:
+def sweep_spec(sweep: SweepPlan, cantilever: str) -> RunSpec:
     """The run-file layout of every stepped sweep: the step table and the Fig. 7 plot."""
     return RunSpec(
         needed_calibration=NEEDED_CALIBRATION,
         tables={"steps": STEP_COLUMNS},
         plots=(DEFLECTION_VS_PRESSURE, PRESSURE_TRACE),
         default_plot=DEFLECTION_VS_PRESSURE.group,
-        attrs={
-            "protocol_parameters_json": json_attr(parameters),
-            "setpoints_kpa": list(sweep.setpoints_kpa),
-        },
+        attrs={"setpoints_kpa": list(sweep.setpoints_kpa)},
         world={"cantilever": cantilever},
     )
 
 
-def sweep_plan(parameters: dict[str, Any], sweep: SweepPlan, cantilever: str) -> RunPlan:
+def sweep_plan(sweep: SweepPlan, cantilever: str) -> RunPlan:
     """The run plan of every stepped sweep (start/stop/step, up-down, a setpoint list)."""
 
     def body(context) -> list[dict]:
         return [r.as_dict() for r in run(context.loop, sweep, context.publish)]
 
     return RunPlan(
-        sweep_spec(parameters, sweep, cantilever),
+        sweep_spec(sweep, cantilever),
         body,
         {"step_count": len(sweep.setpoints_kpa), "planned_duration_s": sweep.planned_duration_s()},
     )
@@ -303,7 +299,7 @@ def sweep_plan(parameters: dict[str, Any], sweep: SweepPlan, cantilever: str) ->
 
 def _prepare(config, values: dict[str, Any], options: RunOptions) -> RunPlan:
     sweep = plan(values, config["sweep"], config["safety"]["max_pressure"])
-    return sweep_plan(parameters_record(PARAMETERS, values), sweep, values["cantilever"])
+    return sweep_plan(sweep, values["cantilever"])
 
 
 def steps_json(steps: list[dict] | None) -> dict[str, Any]:

@@ -6,7 +6,7 @@ revisit a pressure, go down first, or probe a few points of interest without a s
 
 from __future__ import annotations
 
-from rig.engine.protocol import Protocol, RunOptions, RunPlan, parameters_record
+from rig.engine.protocol import Protocol, RunOptions, RunPlan
 from rig.parameters import QuantityListParameter, QuantityParameter
 from rig.protocols import pressure_sweep
 
@@ -33,9 +33,7 @@ def _prepare(config, values, options: RunOptions) -> RunPlan:
         config["safety"]["max_pressure"],
         parameter="setpoints",
     )
-    return pressure_sweep.sweep_plan(
-        parameters_record(PARAMETERS, values), sweep, values["cantilever"]
-    )
+    return pressure_sweep.sweep_plan(sweep, values["cantilever"])
 
 
 PROTOCOL = Protocol(

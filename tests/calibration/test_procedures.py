@@ -7,6 +7,7 @@ what makes the uncertainty honest rather than fitted to one run.
 import numpy as np
 import pytest
 
+import rig
 from calibration.records import CalibrationStore, store_for
 from rig.analysis.fits import fit_lift_off, mean_of_blocks, on_a_stop
 from rig.calibrations import aero, pressure_zero
@@ -82,6 +83,8 @@ def test_calibrate_commands_store_records_that_the_next_run_uses(tmp_path):
 
     new = json.loads(done.stdout)
     assert new["record"]["supersedes"] == "pressure-sensor-sim-0001"
+    with rig.open_run(new["run_file"]) as f:  # the run file says what the procedure was given
+        assert f.parameters["duration_s"] == 0.5
     shown = run_rig("calibrate", "show", "--calibration-dir", str(folder), "--json")
     current = {r["kind"]: r["id"] for r in json.loads(shown.stdout)["records"]}
     assert current["pressure-sensor"] == new["record"]["id"]
