@@ -116,7 +116,12 @@ def run_envelope(
             _say(f"rig: {path} is a complete study already: its results, nothing run")
             done = stored_runs(path)
             envelopes = envelopes_of(spec, done.runs)
-            return _outcome(spec, path, run_uid, started, envelopes, done, [], None)
+            measured = nexus.read_measured(path)
+            png = _new_png(path) if figure else None
+            outcome = _outcome(spec, path, run_uid, started, envelopes, done, measured, png)
+            if png is not None:  # its figure, drawn again only where there is none
+                plot_envelopes(envelopes, png, spec.settings, measured, outcome.sensitivity)
+            return outcome
     elif path.exists() and path.stat().st_size > 0:  # (an empty file is our claim on the name)
         raise UsageError(f"{path} already exists; files are never overwritten (--resume?)")
     try:
@@ -131,10 +136,7 @@ def run_envelope(
         return None
     envelopes = envelopes_of(spec, done.runs)
     measured = measure(envelopes) if measure is not None else []
-    png = png_path(path) if figure else None
-    if png is not None and png.exists():
-        _say(f"rig: figure {png} exists, not overwritten")
-        png = None
+    png = _new_png(path) if figure else None
     outcome = _outcome(spec, path, run_uid, started, envelopes, done, measured, png)
     nexus.write_results(
         path, envelopes, outcome.comparison, outcome.table, measured, outcome.sensitivity
@@ -142,6 +144,15 @@ def run_envelope(
     if png is not None:
         plot_envelopes(envelopes, png, spec.settings, measured, outcome.sensitivity)
     return outcome
+
+
+def _new_png(path: Path) -> Path | None:
+    """The study's figure beside it, or None where one is there already (never replaced)."""
+    png = png_path(path)
+    if png.exists():
+        _say(f"rig: figure {png} exists, not overwritten")
+        return None
+    return png
 
 
 def _say(message: str) -> None:

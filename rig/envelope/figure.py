@@ -39,6 +39,18 @@ def figure_criterion(envelope: LeverEnvelope) -> str:
     return OFFSET_AWARE if OFFSET_AWARE in envelope.criteria else envelope.criteria[0]
 
 
+def control_criterion(envelope: LeverEnvelope) -> str:
+    """The criterion the set-point controls and the sensitivity band are drawn under: the
+    figure's own where it gives a v_c at every studied pressure, else the first that does
+    (`offset-aware` refuses every speed once the air's offset passes the tolerance, which
+    would leave the soft lever's controls without the pressures they are for)."""
+    first = figure_criterion(envelope)
+    for name in (first, *envelope.criteria):
+        if np.isfinite(envelope.by_criterion[name].critical_speeds_m_per_s).all():
+            return name
+    return first
+
+
 def pressure_edges(pressures: np.ndarray) -> np.ndarray:
     """Cell edges halfway between the studied pressures, ends at the first and last."""
     p = pressures.astype(float)
@@ -67,6 +79,7 @@ def _band_of(sensitivity: list[dict], cantilever: str, criterion: str):
 
 def _critical_panel(ax, env: LeverEnvelope, norm, settings, measured, sensitivity):
     from matplotlib import patheffects
+    from matplotlib.colors import to_rgb
     from matplotlib.patches import Rectangle
 
     criterion = figure_criterion(env)
@@ -82,12 +95,15 @@ def _critical_panel(ax, env: LeverEnvelope, norm, settings, measured, sensitivit
                 fill=False, hatch="//", lw=0.0, edgecolor=(1, 1, 1, 0.35),
             )
         )  # fmt: skip
-    band = _band_of(sensitivity, env.cantilever, criterion)
+    controlled = control_criterion(env)
+    control_colour = STYLES[controlled]["color"]
+    band = _band_of(sensitivity, env.cantilever, controlled)
     if band is not None:
         pressures, low, high = band
         ax.fill_between(
-            pressures, low, high, facecolor=(1, 1, 1, 0.22), edgecolor="white", lw=1.0,
-            linestyle="-.", label=f"sensitivity band, {criterion} (5-95 %)",
+            pressures, low, high, facecolor=(*to_rgb(control_colour), 0.22),
+            edgecolor=control_colour, lw=1.0, linestyle="-.",
+            label=f"sensitivity band, {controlled} (5-95 %)",
             path_effects=[patheffects.withStroke(linewidth=2.2, foreground="black")],
         )  # fmt: skip
     bottom = y_edges[0]
@@ -108,6 +124,7 @@ def _critical_panel(ax, env: LeverEnvelope, norm, settings, measured, sensitivit
             )  # fmt: skip
     zero = int(np.argmin(env.pressures_pa))
     v0 = env.by_criterion[criterion].critical_speeds_m_per_s[zero]
+    v0_controlled = env.by_criterion[controlled].critical_speeds_m_per_s[zero]
     for variant, line, text in (
         (SAME_CONTACT_FORCE, "--", "no air, F2 raised to the same contact force"),
         (SETPOINT, ":", "no air, F2 = the contact force with air"),
@@ -117,8 +134,8 @@ def _critical_panel(ax, env: LeverEnvelope, norm, settings, measured, sensitivit
             continue
         ax.plot(
             [env.pressures_pa[zero], *control["pressure_pa"]],
-            [v0, *[c.speed_m_per_s for c in control[criterion]]],
-            line, color="white", lw=1.6, label=f"{text} ({criterion})",
+            [v0_controlled, *[c.speed_m_per_s for c in control[controlled]]],
+            line, color=control_colour, lw=1.6, label=f"{text} ({controlled})",
             path_effects=[patheffects.withStroke(linewidth=3.2, foreground="black")],
         )  # fmt: skip
     claim = PAPER_CLAIMS[env.cantilever]
@@ -229,8 +246,10 @@ def plot_envelopes(
     handles, labels = [], []
     for ax in axes[:, 0]:
         for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
-            if label.startswith("sensitivity band"):  # white on the white legend: a proxy
-                handle = Patch(facecolor="0.85", edgecolor="black", linestyle="-.")
+            if label.startswith("sensitivity band"):  # pale on the white legend: a proxy
+                name = label.removeprefix("sensitivity band, ").split(" (")[0]
+                colour = STYLES[name]["color"] if name != OFFSET_AWARE else "0.85"
+                handle = Patch(facecolor=colour, edgecolor="black", linestyle="-.")
             if label not in labels:
                 handles.append(handle)
                 labels.append(label)

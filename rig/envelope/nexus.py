@@ -213,6 +213,13 @@ def write_results(
         f.attrs["finished_at"] = utc_now_iso()
 
 
+def read_measured(path: Path) -> list[dict]:
+    """The measured critical speeds a `--measure` study stored beside its model ([] if none)."""
+    with h5py.File(path, "r") as f:
+        measured = f.get("entry/comparison/measured_json")
+        return json.loads(_text(measured[()])) if measured is not None else []
+
+
 def _text(value) -> str:
     return value.decode() if isinstance(value, bytes) else str(value)
 

@@ -3,6 +3,8 @@ paper's speeds, the set-point control, the sensitivity study, the rig preset's r
 
 from __future__ import annotations
 
+import math
+
 from rig.envelope.model_run import SAME_CONTACT_FORCE, SETPOINT
 
 
@@ -94,13 +96,24 @@ def format_sensitivity(levers: list[dict]) -> str:
         for name, found in lever["criteria"].items():
             band = found["band"]
             lines.append(f"  {name}: v_c 5-95 % (median) and speed-up 5-95 % per pressure")
+            low, high = lever.get("speed_range_m_per_s", (0.0, math.inf))
+
+            def bounded(v: float) -> str:
+                # a censored sample stands one ladder step below the range (or at its top):
+                # a percentile there is a bound, not a speed
+                if v < low:
+                    return f"< {speed_text(low)}"
+                return f">= {speed_text(high)}" if v >= high else speed_text(v)
+
             for i, p in enumerate(lever["pressure_pa"]):
+                below = band["below_range_fraction"][i]
                 lines.append(
-                    f"    {p:>6g} Pa: {speed_text(band['critical_speed_p5_m_per_s'][i])} .. "
-                    f"{speed_text(band['critical_speed_p95_m_per_s'][i])} "
-                    f"({speed_text(band['critical_speed_p50_m_per_s'][i])}); "
-                    f"{band['speedup_p5'][i]:.3g}x .. {band['speedup_p95'][i]:.3g}x; "
-                    f"below range {band['below_range_fraction'][i] * 100:.0f} %"
+                    f"    {p:>6g} Pa: {bounded(band['critical_speed_p5_m_per_s'][i])} .. "
+                    f"{bounded(band['critical_speed_p95_m_per_s'][i])} "
+                    f"({bounded(band['critical_speed_p50_m_per_s'][i])}); "
+                    f"{'<= ' if below >= 0.05 else ''}{band['speedup_p5'][i]:.3g}x .. "
+                    f"{'<= ' if below >= 0.95 else ''}{band['speedup_p95'][i]:.3g}x; "
+                    f"below range {below * 100:.0f} %"
                 )
             for output, indices in found["indices"].items():
                 st = indices["ST"]

@@ -206,9 +206,28 @@ def open_for_resume(path: Path, spec: StudySpec | None) -> tuple[StudySpec, str,
     if spec is not None and spec.as_json() != stored.as_json():
         raise UsageError(
             f"--resume: {path} holds a different study; resume it with the same options "
-            f"(stored: {stored.as_json()})"
+            f"({_differences(stored, spec)})"
         )
     return stored, run_uid, status
+
+
+def _differences(stored: StudySpec, asked: StudySpec) -> str:
+    """What differs, by name: the file's value against the one asked (a whole study's
+    JSON is a screenful, and the one option that differs is what the user needs)."""
+    old, new = json.loads(stored.as_json()), json.loads(asked.as_json())
+    names = sorted(k for k in old.keys() | new.keys() if old.get(k) != new.get(k))
+    shown = []
+    for name in names:
+        was, now = old.get(name), new.get(name)
+        if name == "sensitivity":  # a table of quantities: whether, and how many samples
+            was, now = (v and f"{v.get('samples')} samples" for v in (was, now))
+        shown.append(f"{name}: the file has {_short(was)}, asked {_short(now)}")
+    return "; ".join(shown)
+
+
+def _short(value) -> str:
+    text = "none" if value is None or value is False else json.dumps(value)
+    return text if len(text) <= 80 else text[:77] + "..."
 
 
 def _read_table(path: Path, name: str, columns) -> list[dict]:

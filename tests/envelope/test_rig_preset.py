@@ -140,7 +140,10 @@ def test_the_study_file_names_the_records_it_used(store, tmp_path, capsys):
             "--criteria", "bounce-rms", "--workers", "1", "--out", str(out), "--resume",
         ]
     )  # fmt: skip
-    assert code == 2 and "holds a different study" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert code == 2 and "holds a different study" in err
+    assert "(rig_levers: the file has " in err  # what differs, by name
+    assert "pressures_pa" not in err  # and only that
 
 
 def test_a_rejected_record_is_never_taken_and_the_one_before_it_is(store):

@@ -74,7 +74,12 @@ def test_resuming_a_complete_study_gives_its_results_and_runs_nothing(tmp_path, 
     assert again.model_runs == first.model_runs
     assert "a complete study already" in capsys.readouterr().err
     assert (path.stat().st_size, path.stat().st_mtime_ns) == (size, mtime)  # untouched
-    assert not path.with_suffix(".png").exists()  # no figure made either
+    assert again.png == path.with_suffix(".png")  # the figure it lacked, beside it
+    assert again.png.stat().st_size > 20_000
+    drawn = again.png.stat().st_mtime_ns
+    third = run_envelope(None, path, resume=True, executor="serial", progress=False)
+    assert third is not None and third.png is None  # a figure is never replaced
+    assert again.png.stat().st_mtime_ns == drawn
 
 
 def test_a_study_file_that_cannot_be_written_is_one_line():
