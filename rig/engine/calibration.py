@@ -8,9 +8,13 @@ sensitivity a scan's heights need). For each:
   config's [components]; on a simulated rig whose world holds the soft lever, that lever:
   `installed_components`), so a soft-lever record never stands in for the stiff lever's
   or the other way round;
-* only where no record was made with them, the newest of the slot, and then: refused on
-  hardware unless the user overrides it (`--accept-calibration`), and the override is
-  recorded in the run file; on a simulated rig a warning;
+* only where no record was made with them, the newest of the slot, and then: refused
+  unless the user overrides it (`--accept-calibration`), and the override is recorded in
+  the run file. Only a simulated rig takes a shipped record (the simulated world's
+  starting point, made by no procedure of this rig) with a warning: a record made by a
+  procedure is held to a real rig's rule on every backend, so a rehearsal from an empty
+  store refuses what the real rig would (another lever's aero record would blow several
+  times the air asked);
 * older than `[rig] calibration_max_age`: a warning, recorded in the run file.
 """
 
@@ -18,6 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
+from functools import cache
 from pathlib import Path
 
 from calibration.records import (
@@ -25,6 +30,7 @@ from calibration.records import (
     CalibrationError,
     CalibrationRecord,
     CalibrationStore,
+    shipped_dir,
     slot_kind,
     slot_procedure,
     store_for,
@@ -81,6 +87,12 @@ def installed_components(
     if is_simulated(backend) and lever != default_lever:
         components["cantilever"] = sim_cantilever_name(lever)
     return components
+
+
+@cache
+def _shipped_record_ids() -> frozenset[str]:
+    """The ids of the installed shipped records (read once: they never change)."""
+    return frozenset(CalibrationStore(shipped_dir()).by_id())
 
 
 def run_store(config: RigConfig, given: Path | None, backend: str) -> CalibrationStore:
@@ -141,7 +153,8 @@ def select_records(
                 f"{kind} record {record.id} was made with {role} {made_with!r}, "
                 f"but {named_by} {installed!r}"
             )
-            if hardware and not accept_calibration:
+            stands_in = not hardware and record.id in _shipped_record_ids()
+            if not stands_in and not accept_calibration:
                 raise UsageError(
                     f"{problem}: recalibrate (`{KINDS[kind].procedure}`) or pass "
                     "--accept-calibration to use it anyway (recorded in the run file)"
@@ -149,7 +162,7 @@ def select_records(
             if accept_calibration:
                 use.overrides.append(problem)
             else:
-                use.warnings.append(problem)
+                use.warnings.append(f"{problem} (a shipped record of the simulated rig stands in)")
         age_s = record.age_s(now)
         if age_s > max_age_s:
             use.warnings.append(

@@ -148,6 +148,40 @@ def test_a_lever_without_its_own_record_falls_back_with_the_mismatch_rules(tmp_p
     assert any("simulated world holds 'sim-CONTR-soft'" in w for w in use.warnings)
 
 
+PRESSURE_SENSOR_VALUES = {
+    "offset_fraction": 0.0424,
+    "sensitivity_per_kpa": 0.018072,
+    "offset_uncertainty_fraction": 1e-5,
+    "span_uncertainty_fraction": 0.001,
+    "supply_v": 5.0,
+}
+
+
+def test_a_record_made_by_a_procedure_never_stands_in_for_another_lever(tmp_path):
+    """The rehearsal's case: the stiff lever's aero record rejected, the soft lever's (0.65
+    against 3.44) would blow 5x the air asked. A simulated rig refuses it as a real one does;
+    only the shipped records (no procedure made them) stand in, with a warning."""
+    store = CalibrationStore(tmp_path / "own")
+    soft = {**sim_config()["components"], "cantilever": "sim-CONTR-soft"}
+    values = {"rise_slope_um_per_kpa": 66.8, "rise_slope_uncertainty_um_per_kpa": 0.3}
+    for kind, record_values in (
+        ("pressure-sensor", PRESSURE_SENSOR_VALUES),
+        ("aero", {**values, "effective_pressure_factor": 0.65}),
+    ):
+        store.write(kind, record_values, rig="sim", components=soft, method="procedure")
+    for backend in ("sim", "nidaqmx-sim"):
+        with pytest.raises(UsageError, match="made with cantilever 'sim-CONTR-soft'.*recalibrate"):
+            select_records(
+                sim_config(), AERO, backend=backend, calibration_dir=store.directory,
+                world_overrides={"cantilever": "stiff"},
+            )  # fmt: skip
+    use = select_records(
+        sim_config(), AERO, backend="sim", calibration_dir=store.directory,
+        world_overrides={"cantilever": "stiff"}, accept_calibration=True,
+    )  # fmt: skip
+    assert "sim-CONTR-soft" in use.overrides[0]  # the override is the user's, and recorded
+
+
 @pytest.mark.parametrize(("lever", "record_id"), [("stiff", STIFF_AERO), ("soft", SOFT_AERO)])
 def test_a_scan_uses_the_aero_record_of_its_lever(tmp_path, lever, record_id):
     import json
