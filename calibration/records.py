@@ -418,6 +418,15 @@ class CalibrationStore:
                 f"no record {record_id!r} in {self.reading_directory} "
                 "(`rig calibrate show --history` lists every id)"
             )
+        standing = self.standing()
+        if record_id in standing.rejected:  # for good: the action would change nothing
+            raise CalibrationError(
+                f"{record_id} is rejected ({standing.rejected[record_id] or 'no reason given'})"
+                f" and stays so: a rejected record is never used again; make a new one with "
+                f"its procedure"
+            )
+        if action == "unpin" and record_id not in standing.pinned:
+            raise CalibrationError(f"{record_id} is not pinned")
         self._start_from_seed()
         try:
             return write_action(self.directory, action, record_id, reason)
@@ -469,13 +478,15 @@ class CalibrationStore:
         self.directory.mkdir(parents=True, exist_ok=True)
         now = now or datetime.now(UTC)
         slot = slot_name(kind, sensitivity)
-        # the record it supersedes: the newest of its slot made with the same components,
-        # or where there is none, the newest of its slot
+        # the record it supersedes: the newest of its slot made with the same components
+        # (another lever's record stays current for that lever: it is superseded by nothing)
         previous = (
             self.current(now=now, components=components).get(slot)
             if any(self.directory.glob("*.toml"))
             else None
         )
+        if previous is not None and not made_with(previous, components):
+            previous = None
         stamp = now.strftime("%Y%m%dT%H%M%S%fZ")
         record_id = f"{kind}-{stamp}"
         record: dict[str, Any] = {

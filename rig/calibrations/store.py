@@ -201,8 +201,8 @@ def relative_uncertainty_check(
     return Check(
         "uncertainty",
         relative <= limit,
-        f"{name} {value:.6g} ± {expanded_uncertainty:.3g} (k = 3) is {relative:.2%} "
-        f"(at most {limit:.0%})",
+        f"{name} {value:.6g} ± {expanded_uncertainty:.3g} (k = 3) is {relative * 100:.3g}% "
+        f"(at most {limit * 100:.3g}%)",
     )
 
 

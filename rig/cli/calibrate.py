@@ -18,7 +18,7 @@ import json
 from datetime import UTC, datetime
 from pathlib import Path
 
-from calibration.records import KINDS, CalibrationError, CalibrationRecord
+from calibration.records import KINDS, CalibrationError, CalibrationRecord, made_with
 from rig.cli.options import add_common_run_options, add_options, given_values
 from rig.cli.protocol_run import run_protocol
 from rig.config import load_config
@@ -86,8 +86,14 @@ def _store_action(action: str):
             raise UsageError(str(exc)) from None
         what = {"reject": "rejected", "pin": "pinned", "unpin": "unpinned"}[action]
         print(f"{args.record_id} {what} ({done.path})")
-        slots = sorted(current)
-        print("current now: " + ", ".join(f"{slot} {current[slot].id}" for slot in slots))
+
+        def shown(slot: str) -> str:
+            record = current[slot]
+            if made_with(record, config["components"]):
+                return f"{slot} {record.id}"
+            return f"{slot} none made with the config's components (newest: {record.id})"
+
+        print("current now: " + ", ".join(shown(slot) for slot in sorted(current)))
         return 0
 
     return run

@@ -30,6 +30,7 @@ from calibration.records import (
     CalibrationError,
     CalibrationRecord,
     CalibrationStore,
+    made_with,
     shipped_dir,
     slot_kind,
     slot_procedure,
@@ -131,7 +132,14 @@ def select_records(
     use = CalibrationUse({}, str(store.reading_directory))
     hardware = is_hardware(backend)
     max_age_s = config["rig"]["calibration_max_age"]
-    for slot in needed + tuple(k for k in optional if k in current and k not in needed):
+    # an optional record (one a procedure shows its signals with) is used only if it was
+    # made with what is installed: another lever's gain is no part of a new record
+    optional = tuple(
+        k
+        for k in optional
+        if k in current and k not in needed and made_with(current[k], installed_now)
+    )
+    for slot in needed + optional:
         record = current.get(slot)
         kind = slot_kind(slot)
         if record is None:
@@ -141,8 +149,8 @@ def select_records(
             )
         for role in KINDS[kind].components:
             installed = installed_now[role]
-            made_with = record.components.get(role, "")
-            if made_with == installed:
+            made_with_role = record.components.get(role, "")
+            if made_with_role == installed:
                 continue
             named_by = (
                 "the rig config names"
@@ -150,7 +158,7 @@ def select_records(
                 else "the simulated world holds"
             )
             problem = (
-                f"{kind} record {record.id} was made with {role} {made_with!r}, "
+                f"{kind} record {record.id} was made with {role} {made_with_role!r}, "
                 f"but {named_by} {installed!r}"
             )
             stands_in = not hardware and record.id in _shipped_record_ids()

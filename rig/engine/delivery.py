@@ -83,7 +83,11 @@ class EventBus:
     @property
     def wants_blocks(self) -> bool:
         """Whether anyone listens to block summaries (the loop makes none otherwise)."""
-        return any(c.wants("block") for c in self._channels)
+        return self.wants("block")
+
+    def wants(self, kind: str) -> bool:
+        """Whether any subscriber listens to events of this kind."""
+        return any(c.wants(kind) for c in self._channels)
 
     def publish(self, event: Event) -> None:
         if event.kind != "block":

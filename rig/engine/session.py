@@ -146,7 +146,10 @@ class RunSession:
             accept_calibration=options.accept_calibration,
             world_overrides=spec.world,
         )
-        for message in use.warnings + [f"override: {o}" for o in use.overrides]:
+        messages = [f"override: {o}" for o in use.overrides]
+        if not self.bus.wants("warning"):  # else they reach the subscribers as events (the
+            messages = use.warnings + messages  # console prints them): printed once either way
+        for message in messages:
             print(f"rig: warning: calibration: {message}", file=sys.stderr)
         return use
 

@@ -116,6 +116,12 @@ def test_reject_pin_and_unpin_are_actions_beside_the_records(tmp_path):
         used = json.loads(f.attrs["calibration_json"])
     assert used["pressure-sensor"]["record"]["id"] == shipped
     assert sorted(p.name for p in folder.glob("*.toml")) == files  # no record touched
+    # a rejected record stays rejected: pinning or unpinning it is refused, not "done"
+    for action in ("pin", "unpin", "reject"):
+        again = store_command(action, newest, "--reason", "try again")
+        assert again.returncode == 2
+        assert f"{newest} is rejected (the line was not vented) and stays so" in again.stderr
+    assert "is not pinned" in store_command("unpin", shipped).stderr
     actions = sorted(p.name for p in (folder / "actions").glob("*.toml"))
     assert [a.split("-")[1] for a in actions] == ["pin", "unpin", "reject"]
     shown = store_command("show", "--history")

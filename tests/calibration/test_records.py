@@ -74,9 +74,16 @@ def test_writing_without_a_folder_starts_from_the_shipped_history(tmp_path, monk
     store = store_for(None)
     assert store.current()["deflection"].id == "deflection-sim-0001"  # read before any write
     assert not (tmp_path / "calibration-records").exists()
-    new = write(store)
+    shipped = store.current()["deflection"]
+    new = store.write(
+        "deflection", DEFLECTION, rig="test rig", components=shipped.components,
+        method="test", sensitivity="free-lever",
+    )  # fmt: skip
     assert new.record["supersedes"] == "deflection-sim-0001"
     assert len(store.history("deflection")) == 2
+    other_lever = write(store)  # made with another lever: that lever's first, it supersedes none
+    assert other_lever.record["supersedes"] == ""
+    assert store.current(components=shipped.components)["deflection"].id == new.id
 
 
 @pytest.mark.parametrize(

@@ -202,3 +202,16 @@ def test_a_scan_uses_the_aero_record_of_its_lever(tmp_path, lever, record_id):
         # 60 Pa at the lever: the line pressure its own factor asks for (soft 0.593)
         line_kpa = f["entry/scan/pass0"].attrs["line_pressure_kpa"]
         assert line_kpa == pytest.approx(60.0 / factor / 1e3, rel=1e-9)
+
+
+def test_a_calibration_warning_is_printed_once(tmp_path):
+    from tests.conftest import run_rig
+
+    done = run_rig(
+        "sweep", "--cantilever", "soft", "--stop", "0.02kPa", "--step", "0.01kPa",
+        "--dwell", "0.2s", "--pace", "fast", "--out", str(tmp_path),
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    warned = [line for line in done.stderr.splitlines() if "warning: calibration:" in line]
+    assert len(warned) == 1, done.stderr  # the shipped stiff-lever gain standing in
+    assert "a shipped record of the simulated rig stands in" in warned[0]
