@@ -85,6 +85,15 @@ def format_setpoint(levers: list[dict], criteria: list[str]) -> str:
     return "\n".join(lines)
 
 
+def _bounded_speed(speed_m_per_s: float, searched: tuple[float, float]) -> str:
+    """A censored sample stands one ladder step below the searched range (or at its top):
+    a percentile there is a bound, not a critical speed."""
+    low, high = searched
+    if speed_m_per_s < low:
+        return f"< {speed_text(low)}"
+    return f">= {speed_text(high)}" if speed_m_per_s >= high else speed_text(speed_m_per_s)
+
+
 def format_sensitivity(levers: list[dict]) -> str:
     """Per lever and criterion: the band at every pressure and the quantities by influence."""
     lines = []
@@ -96,21 +105,15 @@ def format_sensitivity(levers: list[dict]) -> str:
         for name, found in lever["criteria"].items():
             band = found["band"]
             lines.append(f"  {name}: v_c 5-95 % (median) and speed-up 5-95 % per pressure")
-            low, high = lever.get("speed_range_m_per_s", (0.0, math.inf))
-
-            def bounded(v: float) -> str:
-                # a censored sample stands one ladder step below the range (or at its top):
-                # a percentile there is a bound, not a speed
-                if v < low:
-                    return f"< {speed_text(low)}"
-                return f">= {speed_text(high)}" if v >= high else speed_text(v)
-
+            searched = lever.get("speed_range_m_per_s", (0.0, math.inf))
             for i, p in enumerate(lever["pressure_pa"]):
                 below = band["below_range_fraction"][i]
+                v5, v50, v95 = (
+                    _bounded_speed(band[f"critical_speed_p{q}_m_per_s"][i], searched)
+                    for q in (5, 50, 95)
+                )
                 lines.append(
-                    f"    {p:>6g} Pa: {bounded(band['critical_speed_p5_m_per_s'][i])} .. "
-                    f"{bounded(band['critical_speed_p95_m_per_s'][i])} "
-                    f"({bounded(band['critical_speed_p50_m_per_s'][i])}); "
+                    f"    {p:>6g} Pa: {v5} .. {v95} ({v50}); "
                     f"{'<= ' if below >= 0.05 else ''}{band['speedup_p5'][i]:.3g}x .. "
                     f"{'<= ' if below >= 0.95 else ''}{band['speedup_p95'][i]:.3g}x; "
                     f"below range {below * 100:.0f} %"
