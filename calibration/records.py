@@ -39,6 +39,7 @@ from calibration.standing import (
     usable,
     write_action,
 )
+from calibration.text_files import FileTooLarge, NotARegularFile, read_small_text
 
 RECORD_FIELDS = ("kind", "id", "date", "rig", "method")
 HEADER = "# written by a rig calibration procedure; do not edit: a new record supersedes it\n"
@@ -210,20 +211,13 @@ MAX_RECORD_BYTES = 1_000_000
 
 
 def _read_regular_file(path: Path, where: str) -> str:
-    """The file's text, read only if it is a regular file of at most MAX_RECORD_BYTES:
-    a FIFO (or a device) named like a record would block the read for ever. Opened
-    without blocking, then checked on the open descriptor, so nothing can swap it."""
-    import os
-    import stat
-
-    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0))
-    with os.fdopen(fd, "rb") as f:
-        info = os.fstat(f.fileno())
-        if not stat.S_ISREG(info.st_mode):
-            raise CalibrationError(f"{where}: not a regular file")
-        if info.st_size > MAX_RECORD_BYTES:
-            raise CalibrationError(f"{where}: {info.st_size} bytes is too large for a record")
-        return f.read(MAX_RECORD_BYTES + 1).decode("utf-8")
+    """The record's text: a regular file of at most MAX_RECORD_BYTES (text_files.py)."""
+    try:
+        return read_small_text(path, MAX_RECORD_BYTES)
+    except NotARegularFile:
+        raise CalibrationError(f"{where}: not a regular file") from None
+    except FileTooLarge as exc:
+        raise CalibrationError(f"{where}: too large for a record ({exc})") from None
 
 
 def read_record(path: Path, *, now: datetime | None = None) -> CalibrationRecord:

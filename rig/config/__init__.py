@@ -15,6 +15,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from calibration.text_files import FileTooLarge, NotARegularFile, read_small_text
 from drivers.interfaces import AnalogChannel
 from rig.config.backends import BACKENDS, backend
 from rig.errors import UsageError
@@ -192,15 +193,21 @@ def shipped_config_text(name: str = "sim.toml") -> str:
     return resources.files("rig.config.shipped").joinpath(name).read_text(encoding="utf-8")
 
 
+MAX_CONFIG_BYTES = 1_000_000
+"""A rig config is a few kB; anything much larger is not one."""
+
+
 def load_config(path: str | Path | None = None) -> RigConfig:
     """Read and validate a rig config; None means the shipped simulated rig."""
     if path is None:
         return parse_config(shipped_config_text(), source="shipped:sim.toml")
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = read_small_text(path, MAX_CONFIG_BYTES)
     except FileNotFoundError:
         raise UsageError(f"config file {path} does not exist") from None
+    except (NotARegularFile, FileTooLarge) as exc:
+        raise UsageError(f"config file: {exc}; give a TOML file") from None
     except UnicodeDecodeError as exc:
         # a binary file or another encoding (UTF-16 from some Windows editors): TOML is UTF-8
         raise UsageError(

@@ -48,7 +48,13 @@ class RunHandle:
         self._bus = EventBus(subscribers)
         self._bus.record_with(self._note_start)
         self._thread = threading.Thread(
-            target=self._run, args=(run,), name=f"rig run {self.protocol}", daemon=False
+            # a daemon, so that the interpreter's exit waits for it in _finish_runs_at_exit,
+            # where a Ctrl-C cannot end the wait (threading's own join at exit would let the
+            # first one through, with a traceback, and the next ones tear the run down)
+            target=self._run,
+            args=(run,),
+            name=f"rig run {self.protocol}",
+            daemon=True,
         )
         _LIVE.append(self)
         _stop_with_the_interpreter()
@@ -122,11 +128,18 @@ second once stopped)."""
 
 
 def _finish_runs_at_exit() -> None:
+    from rig.engine.signals import say_from_handler
+
     _stop_all(INTERPRETER_EXIT)
     deadline = time.monotonic() + EXIT_WAIT_S
     for handle in list(_LIVE):
-        while not handle._finished.wait(0.1) and time.monotonic() < deadline:
-            pass  # a Ctrl-C now only says so (on_ctrl_c): the shutdown goes on
+        while time.monotonic() < deadline:
+            try:
+                if handle._finished.wait(0.1):
+                    break
+            except KeyboardInterrupt:  # no handler of ours (a run started off the main
+                # thread): Python's own raised it here; it only says so, the shutdown goes on
+                say_from_handler(b"rig: Ctrl-C noted; the run is stopping (pump off)\n")
 
 
 def _stop_all(reason: str) -> None:

@@ -45,6 +45,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from calibration.text_files import FileTooLarge, NotARegularFile, read_small_text
 from rig.engine.protocol import PreparedRun, Protocol, RunOptions, RunOutcome
 from rig.errors import UsageError
 
@@ -136,13 +137,19 @@ class RunQueue:
         return tomli_w.dumps(doc)
 
 
+MAX_QUEUE_BYTES = 10_000_000
+"""A queue of thousands of runs is well below this."""
+
+
 def load_queue(path: str | Path) -> RunQueue:
     """Read a queue file (UsageError with one line for anything wrong with it)."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = read_small_text(path, MAX_QUEUE_BYTES)
     except FileNotFoundError:
         raise UsageError(f"queue file {path} does not exist") from None
+    except (NotARegularFile, FileTooLarge) as exc:
+        raise UsageError(f"queue file: {exc}; give a TOML file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise UsageError(f"queue file {path} cannot be read: {exc}") from None
     return parse_queue(text, path=path)

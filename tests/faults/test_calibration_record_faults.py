@@ -7,6 +7,8 @@ sensitivity_per_kpa = -0.018 was used by the loop and defeated the overpressure 
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from calibration.records import CalibrationError, CalibrationStore, read_record
@@ -103,6 +105,25 @@ def test_a_fifo_named_like_a_record_is_refused_not_read_for_ever(store, tmp_path
     assert done.returncode == 2, done.stderr
     assert done.stderr.count("\n") == 1, done.stderr
     assert "zz-not-a-record.toml: not a regular file" in done.stderr
+    assert not list(tmp_path.glob("*.h5"))
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "mkfifo"), reason="needs FIFOs (POSIX)")
+@pytest.mark.parametrize("command", [("sweep", "--config"), ("queue",)])
+def test_a_fifo_or_a_device_given_as_the_config_or_queue_is_refused(tmp_path, command):
+    """The same read, by another way in: `--config x.toml` and `rig queue x.toml` blocked
+    in open() for good on a FIFO, and read /dev/zero until the memory ran out."""
+    import os
+
+    from tests.conftest import run_rig
+
+    fifo = tmp_path / "x.toml"
+    os.mkfifo(fifo)
+    for given in (fifo, Path("/dev/zero")):
+        done = run_rig(*command, str(given), "--out", str(tmp_path), timeout=60)
+        assert done.returncode == 2, done.stderr
+        assert done.stderr.count("\n") == 1, done.stderr
+        assert f"{given} is not a regular file" in done.stderr
     assert not list(tmp_path.glob("*.h5"))
 
 

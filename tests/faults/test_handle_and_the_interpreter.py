@@ -93,7 +93,14 @@ def test_a_script_that_ends_stops_its_run_through_the_shutdown(tmp_path, how):
     _ended_safely(process, path, "stopped: the script ended (the interpreter is exiting)")
 
 
-def test_a_run_started_from_another_thread_stops_on_ctrl_c_too(tmp_path):
+@pytest.mark.parametrize("presses", [1, 3])
+def test_a_run_started_from_another_thread_stops_on_ctrl_c_too(tmp_path, presses):
+    """No handler of ours is installed then (signals are the main thread's): Python's own
+    KeyboardInterrupt ends the script, and the presses after it land in the interpreter's
+    exit, which waits for the run's shutdown through all of them."""
     process, path = _script(tmp_path, "thread")
-    process.send_signal(signal.SIGINT)  # the main thread's KeyboardInterrupt ends it
+    for press in range(presses):  # a burst 10 ms apart, as a user's repeated Ctrl-C
+        if press:
+            time.sleep(0.01)
+        process.send_signal(signal.SIGINT)  # the main thread's KeyboardInterrupt ends it
     _ended_safely(process, path, "stopped: the script ended (the interpreter is exiting)")
