@@ -73,7 +73,7 @@ def _summary(reader: RunReader, path: Path) -> dict:
         if key in summary:
             summary[key] = reader._text(key, "")
     summary["raw_samples_per_channel"] = {
-        name: reader.raw_samples(name) for name in _raw_channels(reader)
+        name: reader.raw_samples(name) for name in reader.channels
     }
     summary["sample_rate_hz"] = reader.sample_rate_hz
     steps = reader.steps
@@ -87,19 +87,6 @@ def _summary(reader: RunReader, path: Path) -> dict:
     if analysis is not None:
         summary["analysis"] = reader.analysis
     return summary
-
-
-def _raw_channels(reader: RunReader) -> list[str]:
-    import h5py
-
-    daq = reader.h5["entry/daq"]
-    for name in daq:
-        if not isinstance(daq[name], h5py.Dataset):
-            raise DamagedRunFile(
-                f"{reader.path} is a malformed afm-rig run file: entry/daq/{name} is a "
-                f"{type(daq[name]).__name__.lower()}, not a raw stream"
-            )
-    return list(daq)
 
 
 def _plain(value):

@@ -396,17 +396,28 @@ class RunReader:
 
     @_reads_the_file
     def raw_samples(self, channel: str) -> int:
-        d = self.h5["entry/daq"][channel]
+        return int(self._raw_stream(channel).shape[0])
+
+    def _raw_stream(self, channel: str):
+        """One channel's dataset, refreshed; every reader of the file says the same of a
+        missing channel and of a malformed one (a group where a stream should be)."""
+        import h5py
+
+        d = _child(self.h5["entry/daq"], channel)
+        if d is None:
+            raise RunFileError(f"{self.path} has no raw channel {channel!r}: {self.channels}")
+        if not isinstance(d, h5py.Dataset):
+            raise DamagedRunFile(
+                f"{self.path} is a malformed afm-rig run file: entry/daq/{channel} is a "
+                f"{type(d).__name__.lower()}, not a raw stream"
+            )
         d.id.refresh()
-        return int(d.shape[0])
+        return d
 
     @_reads_the_file
     def raw_volts(self, channel: str, start: int = 0, stop: int | None = None) -> np.ndarray:
         """Samples of one channel in volts (codes x scale_factor + add_offset)."""
-        d = _child(self.h5["entry/daq"], channel)
-        if d is None:
-            raise RunFileError(f"{self.path} has no raw channel {channel!r}: {self.channels}")
-        d.id.refresh()
+        d = self._raw_stream(channel)
         codes = d[start:stop]
         return codes * float(d.attrs["scale_factor"]) + float(d.attrs.get("add_offset", 0.0))
 

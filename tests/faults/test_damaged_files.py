@@ -16,6 +16,7 @@ import h5py
 import numpy as np
 import pytest
 
+from rig.runfile.reader import DamagedRunFile
 from tests.conftest import run_rig
 from tests.faults.conftest import (
     POSIX_ONLY,
@@ -147,6 +148,13 @@ def test_rig_show_shows_the_good_file_and_names_the_damaged_one(tmp_path):
     assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
     assert f"{bad} is a malformed afm-rig run file" in done.stderr
     assert "entry/daq/deflection_signal is a group, not a raw stream" in done.stderr
+    # the same verdict from the API (and so the window), not an h5py attribute error
+    with pytest.raises(DamagedRunFile, match="is a group, not a raw stream"):
+        with rig.open_run(bad) as f:
+            f.raw_samples("deflection_signal")
+    with pytest.raises(DamagedRunFile, match="is a group, not a raw stream"):
+        with rig.open_run(bad) as f:
+            f.raw_volts("deflection_signal", 0, 10)
 
 
 def test_a_status_that_is_not_text_is_named(tmp_path):
