@@ -51,8 +51,10 @@ def _check_private(folder: Path, uid: int) -> None:
         problem = "is not a folder (a symbolic link?)"
     elif info.st_uid != uid:
         problem = f"belongs to another user (uid {info.st_uid})"
-    elif info.st_mode & 0o077:
+    elif info.st_mode & 0o022:
         problem = f"may be written by others (mode {stat.S_IMODE(info.st_mode):04o})"
+    elif info.st_mode & 0o055:
+        problem = f"is open to others (mode {stat.S_IMODE(info.st_mode):04o}, not 0700)"
     if problem:
         raise UsageError(
             f"the rig's lock folder {folder} {problem}: remove it, and the rig makes a private one"

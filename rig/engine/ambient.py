@@ -73,6 +73,27 @@ RESERVED_META = frozenset({"sample", "status", "protocol", "operator", "note", "
 """Names the catalogue's search means otherwise (`--where sample=...` is the sample)."""
 
 
+MAX_METADATA_CHARS = 100_000
+"""A sample name, operator, note or --meta value: a page of text is 3000 characters. Far
+below the readers' bound on an attribute (rig/runfile/reader.py), so every file the rig
+writes, every reader reads alike."""
+
+
+def check_metadata(options: RunOptions) -> None:
+    """The run's words about itself fit in its file (UsageError before anything opens)."""
+    from rig.parameters import ParameterError
+
+    given = [(k, "", getattr(options, k)) for k in METADATA]
+    given += [("meta", f"{k}: ", v) for k, v in options.meta.items()]
+    for option, key, text in given:
+        if len(str(text)) > MAX_METADATA_CHARS:
+            raise ParameterError(  # "--note ..." on the command line, "note ..." from the API
+                option,
+                f"{key}{len(str(text))} characters is more than the {MAX_METADATA_CHARS} a "
+                "run file keeps; put a long text in a file beside the run and name it",
+            )
+
+
 def check_meta(meta: dict[str, str]) -> dict[str, str]:
     """Free-form metadata keys are short names (letters, digits, `_.-`, a letter first),
     not the catalogue's own fields; values are text. UsageError otherwise."""

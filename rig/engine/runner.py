@@ -47,6 +47,7 @@ def prepare(
         config = dataclasses.replace(config, sim_pace=ambient.PACES[options.pace])
     if options.meta:
         options = dataclasses.replace(options, meta=ambient.check_meta(options.meta))
+    ambient.check_metadata(options)
     if options.compression is not None:
         from rig.runfile.compression import check
 

@@ -32,6 +32,11 @@ def save_png(fig, png_path: Path) -> Path:
     """Write the figure to a new file: "x" refuses an existing one (also one made by
     another process since the name was chosen)."""
     png_path = Path(png_path)
-    with open(png_path, "xb") as handle:
-        fig.savefig(handle, dpi=110, format="png")
+    handle = open(png_path, "xb")  # noqa: SIM115 (an existing file: refused, left alone)
+    try:
+        with handle:  # the close writes too
+            fig.savefig(handle, dpi=110, format="png")
+    except BaseException:  # a full disk: no empty or half figure left under the name
+        png_path.unlink(missing_ok=True)
+        raise
     return png_path

@@ -31,32 +31,43 @@ def free_bytes(folder: Path) -> float | None:
 
 
 class CloseReserve:
-    """`.NAME.reserve` beside the run file NAME, written out (not sparse) so that its
-    blocks are really taken from the disk."""
+    """Blocks written out (not sparse) beside the run file NAME, so that they are really
+    taken from the disk, and held by an open descriptor alone: the name `.NAME.reserve`
+    is removed at once (POSIX) or the file is deleted when it is closed (Windows), so a
+    writer that dies, even by kill -9, leaves no reserve behind: the system frees it."""
 
     def __init__(self, run_path: Path, size_bytes: int = CLOSE_RESERVE_BYTES) -> None:
         self.path = run_path.with_name(f".{run_path.name}.reserve")
         self.size_bytes = size_bytes
-        self.held = False
+        self._fd: int | None = None
+
+    @property
+    def held(self) -> bool:
+        return self._fd is not None
 
     def take(self) -> None:
         """Write the reserve; OSError (no room for it) leaves nothing behind."""
+        delete_on_close = getattr(os, "O_TEMPORARY", 0)  # Windows' FILE_FLAG_DELETE_ON_CLOSE
+        flags = os.O_CREAT | os.O_EXCL | os.O_WRONLY | getattr(os, "O_BINARY", 0)
+        fd = os.open(self.path, flags | delete_on_close, 0o600)
         try:
-            with open(self.path, "wb") as f:
-                left = self.size_bytes
-                while left > 0:
-                    left -= f.write(_BLOCK[: min(left, len(_BLOCK))])
-                f.flush()
-                os.fsync(f.fileno())
+            left = self.size_bytes
+            while left > 0:
+                left -= os.write(fd, _BLOCK[: min(left, len(_BLOCK))])
+            os.fsync(fd)
+            if not delete_on_close:
+                os.unlink(self.path)  # the descriptor alone holds the blocks now
         except OSError:
+            os.close(fd)
             self.path.unlink(missing_ok=True)
             raise
-        self.held = True
+        self._fd = fd
 
     def give_back(self) -> None:
-        """Free the room (idempotent; a reserve already gone is fine)."""
-        try:
-            self.path.unlink(missing_ok=True)
-        except OSError:
-            pass
-        self.held = False
+        """Free the room (idempotent)."""
+        fd, self._fd = self._fd, None
+        if fd is not None:
+            try:
+                os.close(fd)
+            except OSError:
+                pass

@@ -56,3 +56,15 @@ def test_the_api_speaks_of_out_not_of_the_command_line_option(tmp_path):
     assert str(caught.value) == f"out {done.path} already exists; run files are never overwritten"
     line = _one_line_exit_2(run_rig("sweep", "--out", str(done.path)))
     assert line == f"rig: error: --out {done.path} already exists; run files are never overwritten"
+
+
+def test_a_note_too_long_for_a_run_file_is_refused_before_anything_opens(tmp_path):
+    """A 17 MB note made a file that `rig show` read and `rig runs` called unreadable
+    (the readers' bound on an attribute): the rig no longer writes what it cannot read."""
+    with pytest.raises(UsageError, match=r"^note 100001 characters is more than the 100000"):
+        rig.run("pressure-sweep", stop="1 kPa", note="n" * 100_001, out=tmp_path / "runs")
+    assert not (tmp_path / "runs").exists()
+    line = _one_line_exit_2(
+        run_rig("sweep", "--meta", f"tip={'x' * 100_001}", "--out", str(tmp_path / "runs"))
+    )
+    assert line.startswith("rig: error: --meta tip: 100001 characters is more than")

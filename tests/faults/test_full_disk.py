@@ -63,6 +63,9 @@ def test_a_disk_filled_at_once_mid_run_keeps_what_was_recorded(tmp_path, small_d
         assert "rig: run failed: " in stderr
         (path,) = [p for p in out.iterdir() if p.suffix == ".h5"]
         assert not [p for p in out.iterdir() if p.name.startswith(".")], list(out.iterdir())
+        # a figure there is a whole one: none empty or cut off by the full disk
+        for png in out.glob("*.png"):
+            assert png.read_bytes()[-8:] == b"IEND\xaeB`\x82", png  # PNG's closing chunk
         seen = _readable(path)
         assert seen["kept"] > 0 and seen["rows"] > 0, seen  # what was recorded before
         with h5py.File(path, "r") as f:  # and any HDF5 reader opens it

@@ -55,17 +55,24 @@ def test_a_link_planted_as_the_owner_file_is_never_written_through(temp_root, tm
     assert victim.read_text() == "precious\n"
 
 
-@pytest.mark.parametrize("how", ["open to all", "a link elsewhere"])
-def test_a_lock_folder_that_is_not_private_is_refused(temp_root, tmp_path, how):
+@pytest.mark.parametrize(
+    ("how", "said"),
+    [
+        ("open to all", r"may be written by others \(mode 0777\)"),
+        ("readable by others", r"is open to others \(mode 0755, not 0700\)"),
+        ("a link elsewhere", r"is not a fo"),
+    ],
+)
+def test_a_lock_folder_that_is_not_private_is_refused(temp_root, tmp_path, how, said):
     folder = temp_root / f"afm-rig-locks-{os.getuid()}"
-    if how == "open to all":
-        folder.mkdir()
-        folder.chmod(0o777)
-    else:
+    if how == "a link elsewhere":
         elsewhere = tmp_path / "elsewhere"
         elsewhere.mkdir(mode=0o700)
         folder.symlink_to(elsewhere)
-    with pytest.raises(UsageError, match=r"lock folder .* (may be written by others|is not a fo)"):
+    else:
+        folder.mkdir()
+        folder.chmod(0o777 if how == "open to all" else 0o755)
+    with pytest.raises(UsageError, match=rf"lock folder .* {said}"):
         with holding([RESOURCE]):
             pass
 

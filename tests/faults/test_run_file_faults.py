@@ -102,6 +102,8 @@ def test_kill_9_at_real_time_pace_loses_at_most_a_quarter_second(tmp_path):
         killed_at = time.time()
         process.kill()
         process.communicate()
+        assert sorted(p.name for p in out.iterdir()) == [path.name]  # the close reserve too
+        # is gone: only the killed writer's descriptor held it, and the system freed it
         with rig.open_run(path) as f:
             assert f.status == "running"  # interrupted: no writer closed it
             kept_s = f.raw_samples("pressure_sensor_output") / f.sample_rate_hz

@@ -9,6 +9,7 @@ handler makes, and send bursts to real `rig sweep` processes from start-up to ex
 from __future__ import annotations
 
 import json
+import os
 import random
 import signal
 import subprocess
@@ -161,8 +162,11 @@ def test_fifty_bursts_at_every_phase_of_a_command_never_hang(tmp_path):
     for r in results:
         if r["outside"] == 5:  # the whole burst came after the command had ended
             assert r["code"] == 0, r
-        else:  # a stop request reached the command: it says so, exit 1
+        elif r["outside"] == 0:  # every signal reached the command: it says so, exit 1
             assert r["code"] == 1, r
+        else:  # the burst spanned the command's end, and the kernel merges a signal sent
+            # while the same one is pending, so how many reached the command is not known
+            assert r["code"] in (0, 1), r
         statuses.append(_statuses_are_safe(Path(r["out"]), r))
     assert statuses.count("aborted") >= 10  # many landed in the run itself
     print(
@@ -225,8 +229,8 @@ def _burst(process, rng) -> bool:
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs /proc (Linux)")
 def test_bursts_at_the_first_moment_and_at_exit_end_with_1_and_a_line(tmp_path):
     """From the moment the process has its handler (before that the operating system's
-    default action is all there is) to its last instruction: exit 1 and a line, never
-    -2 or -15."""
+    default action is all there is) to its last instruction: exit 1 and a line (130 and a
+    line before the command started), never -2 or -15."""
     rng = random.Random(24)
     config = config_file(tmp_path, **{"pace = 0 ": "pace = 4 "})
     running = []
@@ -258,8 +262,46 @@ def test_bursts_at_the_first_moment_and_at_exit_end_with_1_and_a_line(tmp_path):
         assert "Traceback" not in err, err
         if not delivered:
             continue  # it had already exited: nothing to answer
+        if phase == "start-up" and process.returncode == 130:  # before the command started
+            assert err == "rig: interrupted before it started\n", err
+            assert not out.exists()
+            continue
         assert process.returncode == 1, (phase, process.returncode, err)
         assert err.strip().splitlines()[-1].startswith("rig: "), err
         status = _statuses_are_safe(out, (phase, err))
         if phase == "start-up":
             assert status == "aborted", err
+
+
+SIGNAL_DURING_THE_IMPORT = '''
+import importlib.abc, os, signal, sys
+
+class _SignalWhenImported(importlib.abc.MetaPathFinder):
+    """A stop signal while the command line is being imported, as a user's Ctrl-C in the
+    first tenth of a second lands (the window before the command's own handlers)."""
+
+    def find_spec(self, name, path, target=None):
+        if name == "rig.cli":
+            sys.meta_path.remove(self)
+            os.kill(os.getpid(), getattr(signal, os.environ["RIG_TEST_SIGNAL"]))
+        return None
+
+sys.meta_path.insert(0, _SignalWhenImported())
+'''
+
+
+@pytest.mark.parametrize("name", ["SIGINT", "SIGTERM"])
+def test_a_stop_signal_while_the_command_line_is_imported_is_exit_130_and_a_line(tmp_path, name):
+    """It used to end with a KeyboardInterrupt traceback out of the import (-2), or -15."""
+    site = tmp_path / "site"
+    site.mkdir()
+    (site / "sitecustomize.py").write_text(SIGNAL_DURING_THE_IMPORT)
+    env = {**rig_env(), "RIG_TEST_SIGNAL": name}
+    env["PYTHONPATH"] = os.pathsep.join([str(site), env.get("PYTHONPATH", "")])
+    done = subprocess.run(
+        [sys.executable, "-m", "rig", "sweep", "--out", str(tmp_path / "runs")],
+        capture_output=True, text=True, env=env, timeout=60,
+    )  # fmt: skip
+    assert done.returncode == 130, (done.returncode, done.stderr)
+    assert done.stderr == "rig: interrupted before it started\n"
+    assert not (tmp_path / "runs").exists()  # nothing was started
