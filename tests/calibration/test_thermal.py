@@ -116,6 +116,29 @@ def test_the_fit_recovers_a_known_oscillator_within_its_uncertainty():
         assert fit.reduced_chi2 == pytest.approx(1.0, abs=0.15)
 
 
+def test_the_stated_uncertainties_of_f0_and_q_match_their_spread_over_40_records():
+    """Real thermal noise of one mode (the world's exact sampling, sim_backends/
+    lever_thermal.py), 2 s each, through the tune's own Welch spectrum and fit: the
+    errors over their stated standard uncertainties scatter with a spread of 1. Without
+    the Hann bins' correlation (thermal_fit.HANN_BIN_CORRELATION) it was 1.33 and 1.36."""
+    from sim_backends.lever_thermal import LeverThermalNoise, ThermalMode
+
+    f0, q, rate_hz = 15_688.0, 11.27, 200_000.0
+    mode = ThermalMode(f0, 1.0 / (2.0 * q), 1.0, 0.2)
+    z_f0, z_q = [], []
+    for seed in range(40):
+        noise = LeverThermalNoise((mode,), 296.15, rate_hz, np.random.default_rng(seed))
+        x_m = np.random.default_rng(1000 + seed).normal(0.0, 2e-11, 400_000)  # a pickup floor
+        noise.add_to(x_m)
+        spectrum = thermal_fit.displacement_psd(x_m, rate_hz, 4096)
+        fit = thermal_fit.fit_thermal_peak(spectrum, rate_hz, (1000.0, 80_000.0))
+        z_f0.append((fit.resonance_hz - f0) / fit.resonance_u_hz)
+        z_q.append((fit.quality_factor - q) / fit.quality_factor_u)
+    for z in (np.array(z_f0), np.array(z_q)):
+        assert 0.75 <= z.std(ddof=1) <= 1.25, z.std(ddof=1)
+        assert abs(z.mean()) <= 0.5  # no bias of the fit itself (2 sigma of the mean: 0.32)
+
+
 def test_a_line_in_the_band_shows_in_the_residual():
     spectrum, model = _synthetic_spectrum(1)
     psd = spectrum.psd_m2_per_hz.copy()
