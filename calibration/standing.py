@@ -24,7 +24,11 @@ from typing import Any
 
 import tomli_w
 
+from calibration.text_files import read_small_text
+
 ACTIONS_FOLDER = "actions"
+MAX_ACTION_BYTES = 100_000
+"""An action is a few lines of TOML (a FIFO or a device named like one is refused)."""
 ACTIONS = ("reject", "pin", "unpin")
 REJECTED = "rejected"
 """The one value a record's own [record] status may have ("" or absent: none)."""
@@ -81,8 +85,8 @@ def read_actions(store_folder: Path, known_ids: set[str]) -> list[StoreAction]:
     for path in sorted(folder.glob("*.toml")):
         where = f"calibration store action {path}"
         try:
-            raw = tomllib.loads(path.read_text(encoding="utf-8")).get("action")
-        except (OSError, tomllib.TOMLDecodeError) as exc:
+            raw = tomllib.loads(read_small_text(path, MAX_ACTION_BYTES)).get("action")
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
             raise StandingError(f"{where}: cannot be read ({exc})") from None
         if not isinstance(raw, dict):
             raise StandingError(f"{where}: missing [action] table")

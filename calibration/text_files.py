@@ -31,4 +31,8 @@ def read_small_text(path: Path, max_bytes: int) -> str:
             raise NotARegularFile(f"{path} is not a regular file")
         if info.st_size > max_bytes:
             raise FileTooLarge(f"{path} is {info.st_size} bytes, more than {max_bytes}")
-        return f.read(max_bytes + 1).decode("utf-8")
+        data = f.read(max_bytes + 1)
+    if len(data) > max_bytes:  # it grew after the check
+        raise FileTooLarge(f"{path} is more than {max_bytes} bytes")
+    # as a text-mode read would: Windows' line ends become "\n" (TOML takes both)
+    return data.decode("utf-8").replace("\r\n", "\n")

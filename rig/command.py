@@ -22,7 +22,10 @@ _ENDING: list[bool] = []
 def _before_the_start(signum, frame) -> None:
     if not _ENDING:  # a burst: the next signal may run this again before the exit
         _ENDING.append(True)
-        os.write(2, b"rig: interrupted before it started\n")
+        try:
+            os.write(2, b"rig: interrupted before it started\n")
+        except OSError:  # no stderr to say it on: the exit code says it
+            pass
     os._exit(BEFORE_THE_START_EXIT)  # nothing to close: nothing has been opened yet
 
 

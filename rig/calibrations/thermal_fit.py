@@ -36,12 +36,15 @@ rectangle each move it by per cents (docs/calibration.md)."""
 WELCH_OVERLAP_VARIANCE = 1.056
 """Hann window, 50 % overlap: K overlapping segments average like K / 1.056 independent
 ones (Welch 1967; the 0.167 correlation of adjacent Hann segments, 1 + 2 x 0.167²)."""
-HANN_BIN_CORRELATION = 1.0 + 2.0 * (4.0 / 9.0 + 1.0 / 36.0)
-"""Neighbouring bins of a Hann-windowed spectrum are not independent: their powers
-correlate by (2/3)² and, two bins apart, by (1/6)². A least-squares fit that takes the bins
-as independent understates its parameters' variances by 1 + 2 x (4/9 + 1/36) = 1.94 for a
-peak many bins wide (measured on the simulated lever, 15 seeds: the spread of f0 and Q was
-1.5 and 1.6 times the stated standard uncertainty without it)."""
+HANN_BIN_CORRELATION = 2.0
+"""Neighbouring bins of a Hann-windowed spectrum are not independent. In one segment's
+periodogram their powers correlate by (2/3)² and, two bins apart, by (1/6)²; Welch's 50 %
+overlap adds the correlations between overlapping segments (already in `averages` for
+each bin's own variance). A least-squares fit that takes the bins as independent then
+understates its parameters' variances by 1 + 2 x (the sum of the correlations) = 2.0 for
+a peak many bins wide (2.005 measured on white noise through scipy's welch). On one
+mode's real thermal noise (tests/calibration/test_thermal.py, 40 records) the errors
+over the stated standard uncertainties of f0 and Q scattered by 1.33 and 1.36 without it."""
 STANDARD_PRESSURE_PA = 101_325.0
 AIR_MOLAR_MASS_KG_PER_MOL = 0.0289647
 GAS_CONSTANT_J_PER_MOL_K = 8.314462618

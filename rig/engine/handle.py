@@ -1,14 +1,14 @@
 """A run going on in its own thread, steered from any other (`rig.start`, the window).
 
 A script's run must end through the normal shutdown however the script ends. Ctrl-C
-goes to the main thread only, and the interpreter, once its main thread is done, waits
-for the run's (non-daemon) thread: the run would go on regulating, and a second Ctrl-C
-would end the process mid-run, the pump at its last duty. So, for every handle alive:
-Ctrl-C (while the main thread runs: the script gets its KeyboardInterrupt as always)
-stops the run; the main thread's end (an exception, or the script's last line) stops it;
-and a Ctrl-C while the interpreter waits for the run's shutdown only says so. The wait
-is the handle's own, at exit: a Ctrl-C that interrupts `join()` on Python 3.11 leaves
-the thread marked as finished, and the interpreter would not wait for it at all.
+goes to the main thread only: the run would go on regulating, and a second Ctrl-C would
+end the process mid-run, the pump at its last duty. So, for every handle alive: Ctrl-C
+(while the main thread runs: the script gets its KeyboardInterrupt as always) stops the
+run; the main thread's end (an exception, or the script's last line) stops it; and a
+Ctrl-C while the interpreter waits for the run's shutdown only says so. The run's thread
+is a daemon and the wait is the handle's own, at exit, with its own Ctrl-C handler: a
+Ctrl-C that interrupts threading's `join()` on Python 3.11 leaves the thread marked as
+finished, and the interpreter would not wait for it at all.
 """
 
 from __future__ import annotations
@@ -130,6 +130,12 @@ second once stopped)."""
 def _finish_runs_at_exit() -> None:
     from rig.engine.signals import say_from_handler
 
+    def only_say_so(signum, frame) -> None:
+        say_from_handler(b"rig: Ctrl-C noted; the run is stopping (pump off)\n")
+
+    if _LIVE and threading.current_thread() is threading.main_thread():
+        # from here on a Ctrl-C cannot end this wait, whichever thread started the runs
+        signal.signal(signal.SIGINT, only_say_so)
     _stop_all(INTERPRETER_EXIT)
     deadline = time.monotonic() + EXIT_WAIT_S
     for handle in list(_LIVE):
@@ -137,9 +143,13 @@ def _finish_runs_at_exit() -> None:
             try:
                 if handle._finished.wait(0.1):
                     break
-            except KeyboardInterrupt:  # no handler of ours (a run started off the main
-                # thread): Python's own raised it here; it only says so, the shutdown goes on
-                say_from_handler(b"rig: Ctrl-C noted; the run is stopping (pump off)\n")
+            except KeyboardInterrupt:  # one that came before the handler above was in
+                only_say_so(signal.SIGINT, None)
+    if any(not h._finished.is_set() for h in _LIVE):
+        say_from_handler(
+            f"rig: error: a run's shutdown did not end within {EXIT_WAIT_S:g} s of the "
+            "interpreter's exit; check that the pump is off\n".encode()
+        )
 
 
 def _stop_all(reason: str) -> None:

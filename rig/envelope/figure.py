@@ -3,10 +3,12 @@
 Left, the critical speed: colour, the rms height error against the quasi-static trace without
 air (log scale; the air's offset counts); hatched, the cells the figure's criterion refuses
 (offset-aware where it was judged); a line per criterion for v_c(P), a triangle on the
-bottom edge where it is below the speed range; dashed, the set-point control of the figure's
-criterion (v_c without air, F2 raised to the air's static contact force), dotted, the same
-with F2 equal to that contact force; shaded, the sensitivity band (5th-95th percentile of
-v_c(P) over the open quantities), when the study has one; red, where the paper's claim puts
+bottom edge where it is below the speed range; dashed, the set-point control (v_c without
+air, F2 raised to the air's static contact force), dotted, the same with F2 equal to that
+contact force; shaded, the sensitivity band (5th-95th percentile of v_c(P) over the open
+quantities), when the study has one. The controls and the band follow `control_criterion`:
+the figure's criterion where it gives a v_c at every pressure, else the first that does,
+drawn in its colour; red, where the paper's claim puts
 v_c (its speed-up times v_c(0), over its pressure range); orange squares, measured critical
 speeds (`--measure`). One legend for all panels, below them.
 

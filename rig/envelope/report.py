@@ -94,6 +94,12 @@ def _bounded_speed(speed_m_per_s: float, searched: tuple[float, float]) -> str:
     return f">= {speed_text(high)}" if speed_m_per_s >= high else speed_text(speed_m_per_s)
 
 
+def _bounded_speedup(speedup: float, censored: bool, ladder_step: float) -> str:
+    """A speed-up whose percentile lies among the censored samples: their v_c is below the
+    slowest speed searched, so the speed-up is below the stand-in's times one ladder step."""
+    return f"< {speedup * ladder_step:.3g}x" if censored else f"{speedup:.3g}x"
+
+
 def format_sensitivity(levers: list[dict]) -> str:
     """Per lever and criterion: the band at every pressure and the quantities by influence."""
     lines = []
@@ -106,16 +112,19 @@ def format_sensitivity(levers: list[dict]) -> str:
             band = found["band"]
             lines.append(f"  {name}: v_c 5-95 % (median) and speed-up 5-95 % per pressure")
             searched = lever.get("speed_range_m_per_s", (0.0, math.inf))
+            step = lever.get("ladder_step", 1.0)
             for i, p in enumerate(lever["pressure_pa"]):
                 below = band["below_range_fraction"][i]
                 v5, v50, v95 = (
                     _bounded_speed(band[f"critical_speed_p{q}_m_per_s"][i], searched)
                     for q in (5, 50, 95)
                 )
+                up5, up95 = (
+                    _bounded_speedup(band[f"speedup_p{q}"][i], below >= share, step)
+                    for q, share in ((5, 0.05), (95, 0.95))
+                )
                 lines.append(
-                    f"    {p:>6g} Pa: {v5} .. {v95} ({v50}); "
-                    f"{'<= ' if below >= 0.05 else ''}{band['speedup_p5'][i]:.3g}x .. "
-                    f"{'<= ' if below >= 0.95 else ''}{band['speedup_p95'][i]:.3g}x; "
+                    f"    {p:>6g} Pa: {v5} .. {v95} ({v50}); {up5} .. {up95}; "
                     f"below range {below * 100:.0f} %"
                 )
             for output, indices in found["indices"].items():

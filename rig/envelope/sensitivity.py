@@ -305,6 +305,7 @@ def analyse(study_spec, results: list[SensitivityResult]) -> list[dict]:
             "model_runs": sum(r.model_runs for r in rows),
             "pressure_pa": pressures.tolist(),
             "speed_range_m_per_s": [float(ladder[0]), float(ladder[-1])],
+            "ladder_step": float(ladder[1] / ladder[0]),
             "criteria": {},
         }
         for criterion in study_spec.criteria:

@@ -214,19 +214,31 @@ def open_for_resume(path: Path, spec: StudySpec | None) -> tuple[StudySpec, str,
 def _differences(stored: StudySpec, asked: StudySpec) -> str:
     """What differs, by name: the file's value against the one asked (a whole study's
     JSON is a screenful, and the one option that differs is what the user needs)."""
-    old, new = json.loads(stored.as_json()), json.loads(asked.as_json())
-    names = sorted(k for k in old.keys() | new.keys() if old.get(k) != new.get(k))
-    shown = []
-    for name in names:
+    return "; ".join(
+        f"{name}: the file has {_short(was)}, asked {_short(now)}"
+        for name, was, now in _differing(json.loads(stored.as_json()), json.loads(asked.as_json()))
+    )
+
+
+def _differing(old: dict, new: dict, prefix: str = ""):
+    """(dotted name, old, new) of every leaf that differs; a table present on one side
+    only is named whole (a study with a sensitivity part against one without)."""
+    for name in sorted(old.keys() | new.keys()):
         was, now = old.get(name), new.get(name)
-        if name == "sensitivity":  # a table of quantities: whether, and how many samples
-            was, now = (v and f"{v.get('samples')} samples" for v in (was, now))
-        shown.append(f"{name}: the file has {_short(was)}, asked {_short(now)}")
-    return "; ".join(shown)
+        if was == now:
+            continue
+        if isinstance(was, dict) and isinstance(now, dict):
+            yield from _differing(was, now, f"{prefix}{name}.")
+        else:
+            yield f"{prefix}{name}", was, now
 
 
 def _short(value) -> str:
-    text = "none" if value is None or value is False else json.dumps(value)
+    if value is None:
+        return "none"
+    if isinstance(value, dict) and "samples" in value:  # the sensitivity part
+        return f"one of {value['samples']} samples"
+    text = json.dumps(value)
     return text if len(text) <= 80 else text[:77] + "..."
 
 

@@ -33,8 +33,10 @@ def free_bytes(folder: Path) -> float | None:
 class CloseReserve:
     """Blocks written out (not sparse) beside the run file NAME, so that they are really
     taken from the disk, and held by an open descriptor alone: the name `.NAME.reserve`
-    is removed at once (POSIX) or the file is deleted when it is closed (Windows), so a
-    writer that dies, even by kill -9, leaves no reserve behind: the system frees it."""
+    is removed at once (POSIX) or the file is deleted when its handle closes (Windows,
+    also when the process is killed), so a killed writer leaves no reserve behind: the
+    system frees it. (A power cut on Windows can leave the file; the next run of that
+    name removes it.)"""
 
     def __init__(self, run_path: Path, size_bytes: int = CLOSE_RESERVE_BYTES) -> None:
         self.path = run_path.with_name(f".{run_path.name}.reserve")
@@ -49,15 +51,19 @@ class CloseReserve:
         """Write the reserve; OSError (no room for it) leaves nothing behind."""
         delete_on_close = getattr(os, "O_TEMPORARY", 0)  # Windows' FILE_FLAG_DELETE_ON_CLOSE
         flags = os.O_CREAT | os.O_EXCL | os.O_WRONLY | getattr(os, "O_BINARY", 0)
-        fd = os.open(self.path, flags | delete_on_close, 0o600)
         try:
+            fd = os.open(self.path, flags | delete_on_close, 0o600)
+        except FileExistsError:  # a name left by an older version's killed writer
+            self.path.unlink()
+            fd = os.open(self.path, flags | delete_on_close, 0o600)
+        try:
+            if not delete_on_close:
+                os.unlink(self.path)  # at once: the descriptor alone holds the blocks
             left = self.size_bytes
             while left > 0:
                 left -= os.write(fd, _BLOCK[: min(left, len(_BLOCK))])
             os.fsync(fd)
-            if not delete_on_close:
-                os.unlink(self.path)  # the descriptor alone holds the blocks now
-        except OSError:
+        except BaseException:
             os.close(fd)
             self.path.unlink(missing_ok=True)
             raise

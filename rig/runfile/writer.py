@@ -25,6 +25,7 @@ is intact.
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import threading
@@ -189,8 +190,13 @@ class RunFileWriter:
         try:
             self._reserve.take()
         except OSError as exc:
+            if exc.errno in (errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC)):
+                raise RunFileWriteError(
+                    f"the disk holding {self.path.parent} has no room for the run file "
+                    f"({exc.strerror or exc})"
+                ) from None
             raise RunFileWriteError(
-                f"the disk holding {self.path.parent} has no room for the run file "
+                f"the run file's close reserve {self._reserve.path} cannot be made "
                 f"({exc.strerror or exc})"
             ) from None
 

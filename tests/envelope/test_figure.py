@@ -54,9 +54,9 @@ def test_the_report_prints_a_censored_percentile_as_a_bound_not_a_speed():
     band = {
         "critical_speed_p5_m_per_s": [9e-6, 4.66e-7],
         "critical_speed_p50_m_per_s": [1.4e-4, 4.66e-7],
-        "critical_speed_p95_m_per_s": [6.1e-4, 2.0],
+        "critical_speed_p95_m_per_s": [6.1e-4, 4.66e-7],
         "speedup_p5": [1.0, 0.00076],
-        "speedup_p95": [1.0, 0.05],
+        "speedup_p95": [1.0, 0.00076],
         "below_range_fraction": [0.0, 0.97],
     }
     lever = {
@@ -66,11 +66,12 @@ def test_the_report_prints_a_censored_percentile_as_a_bound_not_a_speed():
         "model_runs": 100,
         "pressure_pa": [0.0, 60.0],
         "speed_range_m_per_s": [1e-6, 2.0],
+        "ladder_step": 2.146,
         "criteria": {OFFSET_AWARE: {"band": band, "indices": {}}},
     }
     text = format_sensitivity([lever])
     (line,) = [row for row in text.splitlines() if "60 Pa" in row]
     assert "0.466" not in line
     assert line.split(": ", 1)[1].startswith(
-        "< 1 µm/s .. >= 2000 mm/s (< 1 µm/s); <= 0.00076x .. <= 0.05x"
+        "< 1 µm/s .. < 1 µm/s (< 1 µm/s); < 0.00163x .. < 0.00163x"
     )
