@@ -407,12 +407,13 @@ class CalibrationStore:
             raise CalibrationError(
                 f"calibration folder {self.directory} is read-only (the shipped records)"
             )
-        if record_id not in {r.id for r in self.records()}:
+        records = self.records()  # read once: the id and its standing come from it
+        if record_id not in {r.id for r in records}:
             raise CalibrationError(
                 f"no record {record_id!r} in {self.reading_directory} "
                 "(`rig calibrate show --history` lists every id)"
             )
-        standing = self.standing()
+        standing = standing_of(records, self._actions_on(records))
         if record_id in standing.rejected:  # for good: the action would change nothing
             raise CalibrationError(
                 f"{record_id} is rejected ({standing.rejected[record_id] or 'no reason given'})"
